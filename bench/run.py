@@ -1,0 +1,45 @@
+"""Run every ``bench/bench_*.py`` in turn; each prints its figures, also saved to ``bench/out/``.
+
+Benchmarks compare against a baseline run in the same process (brute-force search, a dense
+grid, scipy's solve_ivp) and print ratios; they are not tests and assert nothing.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib.util
+import io
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+
+def main(argv: list[str]) -> int:
+    out_dir = HERE / "out"
+    out_dir.mkdir(exist_ok=True)
+    only = set(argv)
+    for path in sorted(HERE.glob("bench_*.py")):
+        if only and path.stem not in only and path.stem.removeprefix("bench_") not in only:
+            continue
+        spec = importlib.util.spec_from_file_location(path.stem, path)
+        assert spec and spec.loader
+        mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+        buf = io.StringIO()
+
+        class Tee(io.TextIOBase):
+            def write(self, s: str) -> int:
+                sys.__stdout__.write(s)
+                sys.__stdout__.flush()
+                return buf.write(s)
+
+        print(f"== {path.stem} ==", flush=True)
+        with contextlib.redirect_stdout(Tee()):
+            mod.main()
+        (out_dir / f"{path.stem}.txt").write_text(buf.getvalue(), encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

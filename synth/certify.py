@@ -1,0 +1,436 @@
+"""Absolute-stability checker: Llewellyn's criteria with a certificate (DESIGN.md §2).
+
+A two-port is absolutely stable — stable against every passive hand and every passive
+environment — iff its open-circuit impedances have no right-half-plane poles, any poles on the
+imaginary axis are simple with positive residues (conditions 1–2), and for all ω > 0
+
+.. math::
+
+    \\text{(3a)}\\; \\operatorname{Re} z_{11} \\ge 0, \\qquad
+    \\text{(3b)}\\; \\operatorname{Re} z_{22} \\ge 0, \\qquad
+    \\text{(3c)}\\; 2\\operatorname{Re} z_{11}\\operatorname{Re} z_{22}
+        \\ge \\operatorname{Re}(z_{12}z_{21}) + |z_{12}z_{21}|.
+
+With :math:`a = 2\\operatorname{Re} z_{11}\\operatorname{Re} z_{22} > 0` and
+:math:`p = z_{12}z_{21}`, 3c is the non-cancelling quadratic form
+
+.. math::
+
+    Q(\\omega) = a^2 - 2a\\operatorname{Re}p - (\\operatorname{Im}p)^2 \\ge 0,
+    \\qquad
+    \\eta - 1 = \\frac{Q}{|p|\\,(a - \\operatorname{Re}p + |p|)},
+
+where :math:`\\eta = (a - \\operatorname{Re}p)/|p|` is Rollett's stability factor.  ``η → 1``
+as ω → 0 for every design (``p ≈ -k²/ω²``), so ``η - 1`` is never formed by subtraction here.
+
+Two certificates:
+
+``exact`` (no delay)
+    With ``u = (ω/w0)²`` every quantity is rational in ``u``: ``Re z11 = b_m + b_c`` is constant,
+    ``Q·ω²(1+u)⁴ = N(u)`` is a polynomial, and the critical points of η are the real roots of a
+    polynomial.  The global minimum over ω ∈ (0, ∞) is found from those roots, the DC side by
+    the sign of ``N(0)`` and the high-frequency limit analytically — no sampling.
+``grid`` (with delay ``D = exp(-sτ)``)
+    A log grid, merged with a linear grid fine enough for the ``2π/τ`` ripple, up to a frequency
+    beyond which a tail bound proves the conditions; every grid minimum is then bracketed by its
+    neighbours and refined with Brent's method.
+
+This module builds its own polynomials from the definitions of :mod:`synth.model`; it shares
+no expression with any optimizer.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.polynomial.polynomial as P
+from numpy.typing import NDArray
+
+from .model import Gains, Plant, TwoPort
+
+TOL = 1e-9
+"""Decision tolerance on ``η - 1`` and on normalised ``Re z`` (round-off, not design margin)."""
+
+
+@dataclass(frozen=True)
+class Condition:
+    """One of Llewellyn's conditions at its worst frequency.
+
+    Attributes
+    ----------
+    name : str
+        ``"poles"``, ``"3a"``, ``"3b"`` or ``"3c"``.
+    holds : bool
+    value : float
+        The worst value: ``min Re z11`` / ``min Re z22`` in N·s/m for 3a/3b, ``min η`` for 3c,
+        ``0`` or ``1`` for poles.
+    frequency_rad_s : float or None
+        Where it is worst (None when the value is the same at every frequency).
+    """
+
+    name: str
+    holds: bool
+    value: float
+    frequency_rad_s: float | None
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The checker's answer for one design (the worst corner of a robust box).
+
+    Attributes
+    ----------
+    absolutely_stable : bool
+    min_eta : float
+        Smallest η at an interior minimum or the high-frequency end; the DC limit η → 1 that
+        every design shares is excluded (its side is in ``dc_margin``).  ``inf`` when η has no
+        interior minimum.
+    worst_frequency_rad_s : float
+        Where ``min_eta`` is reached (or the binding condition fails), rad/s.
+    certificate : str
+        ``"exact"`` or ``"grid"``.
+    binding : str
+        The condition that fails, or that is closest to failing when all hold.
+    message : str
+        One sentence, e.g. ``"3c fails at 53.3 rad/s, min η = 0.98"``.
+    conditions : tuple of Condition
+    dc_margin : float
+        Normalised 3c quadratic form as ω → 0 (``Q ω²/(2 k²) / a``-like, dimensionless);
+        negative means η < 1 just above DC.
+    corner : dict or None
+        The plant of the binding corner for a robust box.
+    witness : dict or None
+        Passive terminations that destabilise an unstable design (filled by
+        :mod:`synth.witness`).
+    """
+
+    absolutely_stable: bool
+    min_eta: float
+    worst_frequency_rad_s: float
+    certificate: str
+    binding: str
+    message: str
+    conditions: tuple[Condition, ...]
+    dc_margin: float = 0.0
+    corner: dict[str, float] | None = None
+    witness: dict[str, Any] | None = field(default=None)
+
+    def to_json(self) -> dict[str, Any]:
+        """JSON-ready mapping (the ``verification`` block of result.json)."""
+        d = asdict(self)
+        d["min_eta"] = _finite(self.min_eta)
+        d["conditions"] = [{**asdict(c), "value": _finite(c.value)} for c in self.conditions]
+        if d["witness"] is None:
+            d.pop("witness")
+        return d
+
+
+# --------------------------------------------------------------------------------------------
+# public entry points
+
+
+def certify(tp: TwoPort) -> Verdict:
+    """Check one plant and gain set.
+
+    Parameters
+    ----------
+    tp : TwoPort
+
+    Returns
+    -------
+    Verdict
+        ``certificate="exact"`` when ``tp.tau == 0``, else ``"grid"``.
+    """
+    poles = _poles(tp)
+    if tp.tau == 0:
+        verdict = _exact(tp)
+    else:
+        verdict = _grid(tp)
+    if not poles.holds:
+        return _replace(verdict, absolutely_stable=False, binding="poles",
+                        message="conditions 1-2 fail: k, the masses and w0 must be >= 0 (> 0 for w0)",
+                        conditions=(poles, *verdict.conditions))
+    return _replace(verdict, conditions=(poles, *verdict.conditions))
+
+
+def certify_box(plants: list[Plant], gains: Gains, tau: float) -> Verdict:
+    """Check every corner of a box of plants; return the worst corner's verdict.
+
+    Parameters
+    ----------
+    plants : list of Plant
+        The vertices of the robot box (one entry for a nominal robot).
+    gains : Gains
+    tau : float
+        Loop delay, s.
+
+    Returns
+    -------
+    Verdict
+        Unstable if any corner is; else the corner with the smallest margin, named in
+        ``corner`` when there are several.
+    """
+    verdicts = [(certify(TwoPort(p, gains, tau)), p) for p in plants]
+    worst, plant = min(verdicts, key=lambda vp: (vp[0].absolutely_stable, _score(vp[0])))
+    if len(plants) > 1:
+        worst = _replace(worst, corner={"m_m": plant.m_m, "b_m": plant.b_m, "m_s": plant.m_s, "b_s": plant.b_s})
+    return worst
+
+
+def eta(tp: TwoPort, omega: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rollett's factor ``η(ω)`` evaluated without cancellation, shape of ``omega``.
+
+    .. math:: \\eta = 1 + \\frac{Q}{|p|(a - \\operatorname{Re} p + |p|)}
+    """
+    return 1.0 + _margins(tp, np.asarray(omega, dtype=float))[2]
+
+
+def margins(tp: TwoPort, omega: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+    """``(Re z11, Re z22, η - 1)`` at ``omega`` (rad/s); each of shape ``omega.shape``."""
+    return _margins(tp, np.asarray(omega, dtype=float))
+
+
+def dense_grid_min(tp: TwoPort, n: int = 100_000, lo: float = 1e-3, hi: float = 1e6) -> tuple[float, float, float]:
+    """Brute-force reference: ``(min Re z11, min Re z22, min (η-1))`` on an ``n``-point log grid.
+
+    Not a certificate (nothing is proved between points); used by tests and benchmarks as the
+    baseline the exact certificate is compared with.
+    """
+    w = np.logspace(math.log10(lo), math.log10(hi), n)
+    r11, r22, m = _margins(tp, w)
+    return float(r11.min()), float(r22.min()), float(m.min())
+
+
+# --------------------------------------------------------------------------------------------
+# evaluation shared by both certificates (direct complex arithmetic on the model)
+
+
+def _margins(tp: TwoPort, w: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    z11, z12, z21, z22 = tp.z(1j * w)
+    r11, r22 = z11.real, z22.real
+    p = z12 * z21
+    a = 2.0 * r11 * r22
+    ap = np.abs(p)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        q = a * a - 2.0 * a * p.real - p.imag ** 2
+        stable_form = q / (ap * (a - p.real + ap))
+        direct = (a - p.real - ap) / ap
+        m = np.where(a > 0, stable_form, direct)
+        m = np.where(ap == 0, np.where(a >= 0, np.inf, -np.inf), m)
+    return r11, r22, m
+
+
+# --------------------------------------------------------------------------------------------
+# exact certificate (continuous controller)
+
+
+def _link_polys(m_ff: float, b_ff: float, g: Gains) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Numerators over ``(1+u)²`` of ``Re z12`` and ``ω·Im z12`` as polynomials in ``u``.
+
+    .. math::
+        (1+u)^2 \\operatorname{Re} z &= 2 m w_0 u + b (1+u) + b_c (1+u)^2 \\\\
+        (1+u)^2\\, \\omega \\operatorname{Im} z &= m w_0^2 u (1-u) - b w_0 u (1+u) - k (1+u)^2
+    """
+    w0 = g.w0
+    one_u = np.array([1.0, 1.0])
+    one_u2 = np.array([1.0, 2.0, 1.0])
+    re = P.polyadd(P.polyadd([0.0, 2 * m_ff * w0], b_ff * one_u), g.b_c * one_u2)
+    im = P.polyadd(P.polyadd(m_ff * w0 ** 2 * np.array([0.0, 1.0, -1.0]), -b_ff * w0 * np.array([0.0, 1.0, 1.0])),
+                   -g.k * one_u2)
+    return re, im
+
+
+def _positive_real_roots(c: NDArray[np.float64]) -> NDArray[np.float64]:
+    c = P.polytrim(np.asarray(c, dtype=float), tol=0)
+    if len(c) < 2 or not np.any(c):
+        return np.empty(0)
+    scale = np.max(np.abs(c))
+    r = P.polyroots(c / scale)
+    keep = (np.abs(r.imag) <= 1e-7 * np.maximum(1.0, np.abs(r.real))) & (r.real > 0)
+    u = r.real[keep]
+    # two Newton steps on the polynomial itself polish eigenvalue round-off
+    d = P.polyder(c)
+    for _ in range(2):
+        dv = P.polyval(u, d)
+        ok = dv != 0
+        u = np.where(ok, u - P.polyval(u, c) / np.where(ok, dv, 1.0), u)
+    return u[u > 0]
+
+
+def _exact(tp: TwoPort) -> Verdict:
+    g, pl = tp.gains, tp.plant
+    w0 = g.w0
+    r11 = pl.b_m + g.b_c
+    r22 = pl.b_s + g.b_c
+    a = 2.0 * r11 * r22
+    rn1, in1 = _link_polys(g.m_m_ff, g.b_m_ff, g)
+    rn2, in2 = _link_polys(g.m_s_ff, g.b_s_ff, g)
+    wu = np.array([0.0, w0 * w0])                       # ω² = w0² u
+    big_a = P.polysub(P.polymul(wu, P.polymul(rn1, rn2)), P.polymul(in1, in2))   # Re p ω²(1+u)⁴
+    big_b = P.polyadd(P.polymul(rn1, in2), P.polymul(rn2, in1))                   # Im p ω (1+u)⁴
+    one_u4 = np.array([1.0, 4.0, 6.0, 4.0, 1.0])
+    a_term = a * P.polymul(wu, one_u4)                                           # a ω²(1+u)⁴
+    n_poly = P.polysub(P.polysub(a * a_term, 2 * a * big_a), P.polymul(big_b, big_b))  # Q ω²(1+u)⁴
+    pn = P.polysub(a_term, big_a)                                               # (a - Re p) ω²(1+u)⁴
+    dd = P.polyadd(P.polymul(big_a, big_a), P.polymul(wu, P.polymul(big_b, big_b)))  # |p|² ω⁴(1+u)⁸
+    crit = P.polysub(2 * P.polymul(P.polyder(pn), dd), P.polymul(pn, P.polyder(dd)))
+    cand = np.concatenate([_positive_real_roots(crit), _positive_real_roots(n_poly)])
+    cand = cand[np.isfinite(cand) & (cand < 1e12)]
+    omega = w0 * np.sqrt(cand)
+
+    # DC side: the sign of N(0) = k² (2a - (R1(0) + R2(0))²) decides η ≷ 1 just above DC.
+    scale_dc = max(g.k * g.k * max(a, 1e-300), 1e-300)
+    dc_margin = float(P.polyval(0.0, n_poly) / scale_dc) if g.k > 0 else 0.0
+    # high-frequency limit: z12, z21 -> b_c, so η -> (a - b_c²)/b_c² (∞ when b_c = 0)
+    eta_inf = math.inf if g.b_c == 0 else (a - g.b_c ** 2) / g.b_c ** 2 if a > 0 else -math.inf
+
+    m = _margins(tp, omega)[2] if omega.size else np.empty(0)
+    # interior minima only: among candidates, those that are local minima of η (roots of N are
+    # kept too: η = 1 there, which matters only if η dips below 1 around them)
+    if m.size:
+        i = int(np.argmin(m))
+        min_eta, w_star = 1.0 + float(m[i]), float(omega[i])
+    else:
+        min_eta, w_star = math.inf, 0.0
+    if eta_inf < min_eta:
+        min_eta, w_star = eta_inf, math.inf
+    holds_c = a > 0 and min_eta >= 1.0 - TOL and dc_margin >= -TOL
+    if a > 0 and dc_margin < -TOL and min_eta >= 1.0 - TOL:
+        # η < 1 right above DC yet no interior minimum was resolved: report the low end
+        min_eta, w_star = 1.0 + dc_margin, 0.0
+    if a <= 0:
+        holds_c = False
+    scale = max(pl.b_m, pl.b_s, abs(g.b_c), 1e-12)
+    c_a = Condition("3a", r11 >= -TOL * scale, r11, None)
+    c_b = Condition("3b", r22 >= -TOL * scale, r22, None)
+    c_c = Condition("3c", bool(holds_c), min_eta, w_star if math.isfinite(w_star) else None)
+    return _verdict((c_a, c_b, c_c), min_eta, w_star, "exact", dc_margin)
+
+
+# --------------------------------------------------------------------------------------------
+# grid certificate (delayed controller)
+
+
+def _tail_start(tp: TwoPort, cap: float = 1e9) -> float:
+    """Smallest ω on a doubling ladder beyond which 3a–3c provably hold, or ``cap``.
+
+    For ω ≥ W: ``Re z11 ≥ b_m - |b_c| - k/ω``, ``|z12 - D b_c| ≤ (|m_m_ff| w0² + |b_m_ff| w0 + k)/ω``
+    (``|F1| ≤ w0/ω``, ``|ω F2| ≤ w0²/ω``), and 3c holds if ``a ≥ 2|p|``; each bound improves with ω.
+    """
+    g, pl = tp.gains, tp.plant
+    w = max(10.0 * g.w0, 10.0 / max(tp.tau, 1e-12), 1.0)
+    while w < cap:
+        r11 = pl.b_m - abs(g.b_c) - g.k / w
+        r22 = pl.b_s - abs(g.b_c) - g.k / w
+        e1 = (abs(g.m_m_ff) * g.w0 ** 2 + abs(g.b_m_ff) * g.w0 + g.k) / w
+        e2 = (abs(g.m_s_ff) * g.w0 ** 2 + abs(g.b_s_ff) * g.w0 + g.k) / w
+        if r11 > 0 and r22 > 0 and r11 * r22 >= (abs(g.b_c) + e1) * (abs(g.b_c) + e2):
+            return w
+        w *= 2.0
+    return cap
+
+
+def _grid(tp: TwoPort) -> Verdict:
+    from scipy.optimize import minimize_scalar
+
+    g = tp.gains
+    w_hi = _tail_start(tp)
+    tail_ok = w_hi < 1e9
+    w_lo = 1e-4 * min(g.w0, 1.0 / tp.tau)
+    log_grid = np.logspace(math.log10(w_lo), math.log10(w_hi), 3000)
+    step = (2 * math.pi / tp.tau) / 48.0
+    n_lin = int(min(w_hi / step, 200_000))
+    grid = np.union1d(log_grid, np.linspace(w_lo, w_hi, max(n_lin, 2)))
+    margin_arrays = _margins(tp, grid)
+
+    def refine(which: int, arr: NDArray[np.float64]) -> tuple[float, float]:
+        """Bracket every interior grid minimum and polish it; return the smallest."""
+        inner = np.flatnonzero((arr[1:-1] <= arr[:-2]) & (arr[1:-1] <= arr[2:])) + 1
+        if inner.size > 64:
+            inner = inner[np.argsort(arr[inner])[:64]]
+        best_v, best_w = (float(arr[-1]), float(grid[-1]))
+        if not inner.size:
+            j = int(np.argmin(arr))
+            return float(arr[j]), float(grid[j])
+        for j in inner:
+            lo_w, hi_w = grid[j - 1], grid[j + 1]
+            f = lambda x: float(_margins(tp, np.array([x]))[which][0])  # noqa: E731
+            res = minimize_scalar(f, bounds=(lo_w, hi_w), method="bounded", options={"xatol": 1e-10 * hi_w})
+            v, w = (float(res.fun), float(res.x)) if res.fun < arr[j] else (float(arr[j]), float(grid[j]))
+            if v < best_v:
+                best_v, best_w = v, w
+        return best_v, best_w
+
+    (v11, w11), (v22, w22) = refine(0, margin_arrays[0]), refine(1, margin_arrays[1])
+    m = margin_arrays[2]
+    vc, wc = refine(2, m)
+    low_end = float(m[0])
+    if low_end < vc and low_end < -TOL:
+        vc, wc = low_end, float(grid[0])
+    scale = max(tp.plant.b_m, tp.plant.b_s, abs(g.b_c), 1e-12)
+    c_a = Condition("3a", v11 >= -TOL * scale, v11, w11)
+    c_b = Condition("3b", v22 >= -TOL * scale, v22, w22)
+    c_c = Condition("3c", vc >= -TOL and tail_ok, 1.0 + vc, wc)
+    verdict = _verdict((c_a, c_b, c_c), 1.0 + vc, wc, "grid", low_end)
+    if not tail_ok and verdict.absolutely_stable:
+        return _replace(verdict, absolutely_stable=False, binding="3c",
+                        message="not certified: no tail bound holds below 1e9 rad/s (b_c too large against the dampings)")
+    return verdict
+
+
+# --------------------------------------------------------------------------------------------
+# assembling verdicts
+
+
+def _poles(tp: TwoPort) -> Condition:
+    """Conditions 1–2: z11, z22 have one pole at s = 0 with residue k (≥ 0) and a pole at
+    infinity with residue m (≥ 0); the filter poles at -w0 lie in the left half plane."""
+    g, pl = tp.gains, tp.plant
+    ok = g.k >= 0 and pl.m_m >= 0 and pl.m_s >= 0 and g.w0 > 0
+    return Condition("poles", bool(ok), 1.0 if ok else 0.0, None)
+
+
+def _verdict(conds: tuple[Condition, ...], min_eta: float, w_star: float, cert: str, dc_margin: float) -> Verdict:
+    failing = [c for c in conds if not c.holds]
+    stable = not failing
+    if failing:
+        c = failing[0]
+        where = "at every frequency" if c.frequency_rad_s is None else f"at {_hz_text(c.frequency_rad_s)}"
+        if c.name == "3c":
+            msg = f"3c fails {where}, min η = {min_eta:.4g}"
+        else:
+            port = "master" if c.name == "3a" else "slave"
+            msg = f"{c.name} fails {where}: Re z{'11' if c.name == '3a' else '22'} = {c.value:.4g} N·s/m < 0 ({port} port active)"
+        binding = c.name
+        w = c.frequency_rad_s if c.frequency_rad_s is not None else w_star
+    else:
+        binding = "3c"
+        where = "DC limit only" if not math.isfinite(min_eta) else f"min η = {min_eta:.4g} at {_hz_text(w_star)}"
+        msg = f"absolutely stable ({cert} certificate): {where}"
+        w = w_star
+    w = 0.0 if w is None or not math.isfinite(w) else float(w)
+    return Verdict(stable, float(min_eta), w, cert, binding, msg, conds, float(dc_margin))
+
+
+def _hz_text(w: float) -> str:
+    if not math.isfinite(w):
+        return "ω → ∞"
+    return f"{w:.4g} rad/s ({w / (2 * math.pi):.3g} Hz)"
+
+
+def _score(v: Verdict) -> float:
+    c = next((c for c in v.conditions if c.name == "3c"), None)
+    return c.value if c is not None else 0.0
+
+
+def _finite(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def _replace(v: Verdict, **changes: Any) -> Verdict:
+    from dataclasses import replace
+
+    return replace(v, **changes)

@@ -1,0 +1,192 @@
+"""Command line: ``synth VERB ...`` (or ``python cli.py VERB ...``).
+
+Exit codes (DESIGN.md §4): ``check`` 0 stable / 1 not stable; ``solve`` 0 verified design /
+3 none found; every verb 2 on bad input, with one sentence on stderr and no traceback.
+``--json`` prints exactly one JSON object on stdout.  Heavy packages are imported inside the
+commands so ``--help`` is instant.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any, Callable
+
+EXIT_OK, EXIT_UNSTABLE, EXIT_INPUT, EXIT_NO_DESIGN = 0, 1, 2, 3
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one sentence, exit 2 (argparse's default is a usage dump)
+        sys.stderr.write(f"{self.prog}: {message}\n")
+        raise SystemExit(EXIT_INPUT)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every verb."""
+    p = _Parser(prog="synth", description="Certified transparent gains for position-exchange teleoperators.")
+    sub = p.add_subparsers(dest="verb", required=True, parser_class=_Parser, metavar="VERB")
+
+    c = sub.add_parser("check", help="verdict for the gains in controller.gains (exit 0 stable, 1 not)")
+    c.add_argument("problem", help="problem YAML")
+    c.add_argument("--set", dest="sets", action="append", default=[], metavar="PATH=VALUE",
+                   help="override a problem value, e.g. controller.gains.m_s_ff=0.3 (repeatable)")
+    c.add_argument("--json", action="store_true", help="print one JSON object")
+    c.add_argument("--no-witness", action="store_true", help="skip the search for destabilising terminations")
+
+    s = sub.add_parser("solve", help="choose gains, verify them, write DIR/result.json (exit 0, or 3 if none)")
+    s.add_argument("problem")
+    s.add_argument("--method", choices=["optimize", "paper-rules"], default="optimize")
+    s.add_argument("--out", type=Path, help="output folder (default results/<problem name>/)")
+    s.add_argument("--set", dest="sets", action="append", default=[], metavar="PATH=VALUE")
+    s.add_argument("--json", action="store_true")
+    s.add_argument("--no-simulate", action="store_true", help="skip the time-domain verification")
+    s.add_argument("--no-report", action="store_true", help="do not write report.{html,md,json}")
+
+    m = sub.add_parser("simulate", help="time-domain run: traces and figures")
+    m.add_argument("problem")
+    m.add_argument("--gains", type=Path, help="result.json whose gains to use (default controller.gains)")
+    m.add_argument("--scenario", help="scenario name (default: every scenario of the problem)")
+    m.add_argument("--out", type=Path)
+    m.add_argument("--set", dest="sets", action="append", default=[], metavar="PATH=VALUE")
+    m.add_argument("--witness", action="store_true", help="simulate the destabilising terminations of an unstable design")
+    m.add_argument("--json", action="store_true")
+
+    w = sub.add_parser("sweep", help="batch of solves over robot parameters, DIR/<name>.parquet")
+    w.add_argument("sweep", help="sweep YAML")
+    w.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
+    w.add_argument("--scheduler", help="address of a running Dask scheduler, e.g. tcp://127.0.0.1:8786")
+    w.add_argument("--resume", action="store_true", help="keep finished points, compute the rest")
+    w.add_argument("--out", type=Path)
+    w.add_argument("--json", action="store_true")
+
+    r = sub.add_parser("report", help="exported report of chosen gains")
+    r.add_argument("result", type=Path, help="result.json written by solve")
+    r.add_argument("--format", choices=["md", "html", "json"], default="html")
+    r.add_argument("--out", type=Path, help="output file (default beside result.json)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run one verb; return its exit code."""
+    args = build_parser().parse_args(argv)
+    from .errors import InputError
+
+    command: Callable[[argparse.Namespace], int] = COMMANDS[args.verb]
+    try:
+        return command(args)
+    except InputError as exc:
+        sys.stderr.write(f"{exc}\n")
+        return EXIT_INPUT
+    except KeyboardInterrupt:
+        sys.stderr.write("interrupted\n")
+        return 130
+
+
+# ----------------------------------------------------------------------------------------------
+# verbs
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from .design import check
+    from .model import joint_gains
+    from .problem import load_problem
+
+    problem = load_problem(args.problem, args.sets)
+    verdicts = check(problem, witness=not args.no_witness)
+    stable = all(v.absolutely_stable for v in verdicts.values())
+    if args.json:
+        worst = min(verdicts.values(), key=lambda v: (v.absolutely_stable, v.min_eta))
+        out = {"problem": problem.name, **_verdict_summary(worst),
+               "joints": [{"name": j.name, "gains": joint_gains(j).as_dict(), "verification": verdicts[j.name].to_json()}
+                          for j in problem.joints or []]}
+        _print_json(out)
+    else:
+        from . import display
+
+        display.check_table(problem, verdicts)
+    return EXIT_OK if stable else EXIT_UNSTABLE
+
+
+def _cmd_solve(args: argparse.Namespace) -> int:
+    from .design import solve
+    from .problem import load_problem, problem_digest
+    from .result import write_json_atomic
+
+    problem = load_problem(args.problem, args.sets)
+    show = None
+    if not args.json:
+        from . import display
+
+        show = display.console()
+        show.print(f"[bold]synth solve[/] {problem.name} — method {args.method}")
+    result = solve(problem, method=args.method, simulate=not args.no_simulate)
+    out_dir = args.out or Path("results") / problem.name
+    data = result.to_json()
+    data["command"] = ["synth", *sys.argv[1:]]
+    data["problem_file"] = str(args.problem)
+    data["problem_sha256"] = problem_digest(args.problem)
+    path = out_dir / "result.json"
+    write_json_atomic(path, data)
+    if not args.no_report:
+        _write_reports(path)
+    if args.json:
+        _print_json(data)
+    else:
+        from . import display
+
+        display.solve_tables(result, path)
+    return EXIT_OK if result.verified else EXIT_NO_DESIGN
+
+
+def _write_reports(result_path: Path) -> None:
+    try:
+        from .report import write_report
+    except ImportError:
+        return
+    for fmt in ("html", "md", "json"):
+        write_report(result_path, fmt, result_path.with_name(f"report.{fmt}"))
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from .simulate import run_cli
+
+    return run_cli(args)
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweep import run_cli
+
+    return run_cli(args)
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from .errors import InputError
+    from .report import write_report
+
+    if not args.result.is_file():
+        raise InputError(f"{args.result}: no such result file (run synth solve first)")
+    out = args.out or args.result.with_name(f"report.{args.format}")
+    write_report(args.result, args.format, out)
+    sys.stdout.write(f"wrote {out}\n")
+    return EXIT_OK
+
+
+COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
+    "check": _cmd_check, "solve": _cmd_solve, "simulate": _cmd_simulate, "sweep": _cmd_sweep, "report": _cmd_report,
+}
+
+
+def _verdict_summary(v: Any) -> dict[str, Any]:
+    d = v.to_json()
+    return {k: d[k] for k in ("absolutely_stable", "min_eta", "worst_frequency_rad_s", "certificate", "binding", "message")
+            if k in d} | ({"witness": d["witness"]} if "witness" in d else {})
+
+
+def _print_json(data: dict[str, Any]) -> None:
+    sys.stdout.write(json.dumps(data, indent=2, allow_nan=False) + "\n")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,163 @@
+"""``check`` and ``solve``: one way from a validated problem to verified gains.
+
+For each joint, ``solve`` asks a method for gains (the paper's rules, or the optimizer of
+:mod:`synth.optimize`), then hands them to the independent checker (:mod:`synth.certify`) on
+every corner of the robot box; only gains the checker certifies are reported as a design.
+It then scores the design and two baselines at the same ``k`` and ``w0`` — the paper's rule and
+no feed-forward — and, unless told not to, runs the time-domain verification of
+:mod:`synth.simulate`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+from .certify import Verdict, certify_box
+from .errors import InputError, Status
+from .model import Gains, Plant, joint_gains, nominal_plant, plants
+from .objective import objective
+from .problem import Joint, Problem, gain_bounds
+from .result import Baseline, DesignResult, JointResult
+from .rules import paper_rule, rule_bounds
+
+METHODS = ("optimize", "paper-rules")
+
+
+def check_joint(joint: Joint, gains: Gains | None = None, witness: bool = True) -> Verdict:
+    """The checker's verdict for the joint's stated gains (or ``gains``), over its robot box.
+
+    An unstable verdict carries a ``witness`` (passive terminations that destabilise it) when
+    ``witness`` is true.
+    """
+    g = gains or joint_gains(joint)
+    verdict = certify_box(plants(joint), g, joint.controller.tau)
+    if witness and not verdict.absolutely_stable:
+        from dataclasses import replace
+
+        from .witness import find_witness
+
+        plant = Plant(**verdict.corner) if verdict.corner else nominal_plant(joint)
+        w = find_witness(plant, g, joint.controller.tau, verdict)
+        if w is not None:
+            verdict = replace(verdict, witness=w)
+    return verdict
+
+
+def check(problem: Problem, witness: bool = True) -> dict[str, Verdict]:
+    """Verdicts of every joint of ``problem`` for the gains it states, keyed by joint name."""
+    return {j.name: check_joint(j, witness=witness) for j in problem.joints or []}
+
+
+def solve(problem: Problem, method: str = "optimize", simulate: bool = True) -> DesignResult:
+    """Choose, verify and score gains for every joint.
+
+    Parameters
+    ----------
+    problem : Problem
+    method : {"optimize", "paper-rules"}
+    simulate : bool
+        Run the time-domain verification on each verified design.
+
+    Returns
+    -------
+    DesignResult
+        ``verified`` is true only when the checker certified every joint's gains.
+    """
+    if method not in METHODS:
+        raise InputError(f"--method: must be one of {', '.join(METHODS)}, got {method!r}")
+    joints = tuple(solve_joint(problem, j, method, simulate) for j in problem.joints or [])
+    return DesignResult(problem.name, method, joints)
+
+
+def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = True,
+                cache: dict[str, Any] | None = None) -> JointResult:
+    """One joint of :func:`solve`; ``cache`` lets a sweep keep compiled problems between calls."""
+    t0 = time.perf_counter()
+    corner_plants = plants(joint)
+    tau = joint.controller.tau
+    solver: dict[str, Any]
+    if method == "paper-rules":
+        gains = paper_rules_gains(joint)
+        status, solver = Status.OPTIMAL, {"backend": "rule (14)", "status": "optimal"}
+    else:
+        from .optimize import optimize_joint
+
+        out = optimize_joint(joint, cache=cache)
+        gains, status, solver = out.gains, out.status, out.info
+    t_solve = time.perf_counter() - t0
+    verdict = certify_box(corner_plants, gains, tau) if gains is not None else None
+    t_check = time.perf_counter() - t0 - t_solve
+    reason = None
+    if verdict is None or not verdict.absolutely_stable:
+        reason = diagnose(joint) or (verdict.message if verdict else f"the {method} backend found no design ({status.value})")
+        if status.has_solution:
+            status = Status.NOT_VERIFIED
+    k, w0 = (gains.k, gains.w0) if gains is not None else (joint_gains(joint).k, joint_gains(joint).w0)
+    baselines = _baselines(joint, corner_plants, k, w0, tau, gains)
+    rules = rule_bounds(corner_plants, k, w0, tau).__dict__
+    verified = verdict is not None and verdict.absolutely_stable and gains is not None
+    sim = None
+    if verified and simulate:
+        from .simulate import verification_metrics
+
+        sim = verification_metrics(problem, joint, gains)  # type: ignore[arg-type]
+    m_s = nominal_plant(joint).m_s
+    return JointResult(
+        name=joint.name, status=status if verified or not status.has_solution else Status.NOT_VERIFIED,
+        gains=gains if verified else None,
+        objective=objective(joint, gains, corner_plants) if verified else math.nan,
+        metric=joint.objective.metric,  # type: ignore[union-attr]
+        inertia_cancellation=(gains.m_s_ff / m_s if m_s > 0 else math.nan) if verified else math.nan,  # type: ignore[union-attr]
+        verdict=verdict, plant=joint.robot.model_dump(include={"master", "slave"}),
+        baselines=baselines, rules=rules, solver=solver,
+        timings_s={"solve": t_solve, "certify": t_check, "total": time.perf_counter() - t0},
+        simulation=sim, reason=reason)
+
+
+def paper_rules_gains(joint: Joint) -> Gains:
+    """The paper's design: k and w0 as stated, ``m_s_ff`` from rule (14), other feed-forward 0."""
+    g = joint_gains(joint)
+    worst = min(plants(joint), key=lambda p: p.b_m * p.b_s)
+    return Gains(k=g.k, w0=g.w0, m_s_ff=paper_rule(worst, g.k, g.w0), b_c=g.b_c)
+
+
+def _baselines(joint: Joint, corner_plants: list[Plant], k: float, w0: float, tau: float,
+               chosen: Gains | None) -> tuple[Baseline, ...]:
+    b_c = chosen.b_c if chosen is not None else joint_gains(joint).b_c
+    worst = min(corner_plants, key=lambda p: p.b_m * p.b_s)
+    designs = {"paper_rules": Gains(k=k, w0=w0, m_s_ff=paper_rule(worst, k, w0), b_c=b_c),
+               "no_feedforward": Gains(k=k, w0=w0, b_c=b_c)}
+    return tuple(Baseline(name, g, objective(joint, g, corner_plants), certify_box(corner_plants, g, tau))
+                 for name, g in designs.items())
+
+
+def diagnose(joint: Joint) -> str | None:
+    """Why no design can exist, naming the binding condition and what would relax it.
+
+    The least demanding design the bounds allow — lowest ``k``, no feed-forward, the most
+    helpful coupling damper — is checked; if even it fails, the failure is structural.
+    Returns None when that design is certified (the search itself fell short).
+    """
+    c = joint.controller
+    bounds = gain_bounds(joint)
+    g = joint_gains(joint)
+    k_min = bounds["k"][0] if "k" in bounds else g.k
+    b_c = g.b_c
+    if "b_c" in bounds:
+        lo, hi = bounds["b_c"]
+        b_c = min(max(0.0, lo), hi) if c.tau > 0 else hi
+    least = Gains(k=k_min, w0=g.w0, b_c=b_c)
+    v = certify_box(plants(joint), least, c.tau)
+    if v.absolutely_stable:
+        return None
+    low = min(plants(joint), key=lambda p: p.b_m * p.b_s)
+    rate = f" at {c.rate_hz:g} Hz" if c.rate_hz else ""
+    if v.binding in ("3a", "3b") and c.tau > 0:
+        arm, b = ("master", low.b_m) if v.binding == "3a" else ("slave", low.b_s)
+        need = k_min * c.tau - b_c
+        return (f"{v.binding} fails: {arm} damping must be at least {need:.2f} N·s/m for k >= {k_min:g} N/m{rate} "
+                f"(it is {b:g}); raise the damping, lower controller.bounds.k below {max(b + b_c, 0) / c.tau:.0f} N/m, "
+                f"or raise rate_hz")
+    return f"even the least demanding design (k = {k_min:g} N/m, no feed-forward) fails: {v.message}"

@@ -1,0 +1,94 @@
+"""Terminal tables (rich) for ``check`` and ``solve``; SI inside, display units here only."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from rich.console import Console
+from rich.table import Table
+
+if TYPE_CHECKING:
+    from .certify import Verdict
+    from .problem import Problem
+    from .result import DesignResult
+
+_CONSOLE: Console | None = None
+
+
+def console() -> Console:
+    """The shared stdout console."""
+    global _CONSOLE
+    if _CONSOLE is None:
+        _CONSOLE = Console(highlight=False)
+    return _CONSOLE
+
+
+def gains_text(g: dict[str, float], m_s: float | None = None) -> dict[str, str]:
+    """Gains in the units people use: N/cm, Hz, kg (with % of m_s), N·s/m."""
+    out = {"k": f"{g['k'] / 100:.4g} N/cm", "w0": f"{g['w0'] / (2 * math.pi):.4g} Hz",
+           "m_m_ff": f"{g['m_m_ff']:.4g} kg", "b_m_ff": f"{g['b_m_ff']:.4g} N·s/m",
+           "m_s_ff": f"{g['m_s_ff']:.4g} kg" + (f" ({100 * g['m_s_ff'] / m_s:.1f} % m_s)" if m_s else ""),
+           "b_s_ff": f"{g['b_s_ff']:.4g} N·s/m", "b_c": f"{g['b_c']:.4g} N·s/m"}
+    return out
+
+
+def check_table(problem: "Problem", verdicts: dict[str, "Verdict"]) -> None:
+    """One row per joint and condition."""
+    t = Table(title=f"Llewellyn absolute stability — {problem.name}")
+    for col in ("joint", "condition", "holds", "worst value", "at"):
+        t.add_column(col)
+    for name, v in verdicts.items():
+        for c in v.conditions:
+            unit = "" if c.name in ("3c", "poles") else " N·s/m"
+            label = "min η" if c.name == "3c" else ("" if c.name == "poles" else f"min Re z{'11' if c.name == '3a' else '22'}")
+            at = "all ω" if c.frequency_rad_s is None else f"{c.frequency_rad_s:.4g} rad/s"
+            t.add_row(name, c.name, "[green]yes[/]" if c.holds else "[red]no[/]",
+                      f"{label} {c.value:.5g}{unit}".strip() if c.name != "poles" else "", at)
+    con = console()
+    con.print(t)
+    for name, v in verdicts.items():
+        colour = "green" if v.absolutely_stable else "red"
+        con.print(f"[{colour}]{name}: {v.message}[/]" + (f"  (corner {v.corner})" if v.corner else ""))
+        if v.witness:
+            w = v.witness
+            con.print(f"  witness: hand {w['hand']}, environment {w['environment']}, "
+                      f"growth {w['growth_rate_1_per_s']:.3g} 1/s")
+
+
+def solve_tables(result: "DesignResult", path: Path) -> None:
+    """The chosen gains beside the baselines, then the certificate of each joint."""
+    con = console()
+    for j in result.joints:
+        m_s = j.plant["slave"]["mass"]
+        m_s = 0.5 * sum(m_s) if isinstance(m_s, list) else m_s
+        t = Table(title=f"{result.problem} / {j.name} — {result.method}")
+        t.add_column("design")
+        for col in ("k", "w0", "m_s_ff", "m_m_ff", "b_s_ff", "b_m_ff", "b_c"):
+            t.add_column(col, justify="right")
+        t.add_column("objective", justify="right")
+        t.add_column("certified", justify="center")
+        rows = []
+        if j.gains is not None:
+            rows.append((result.method, j.gains.as_dict(), j.objective, True))
+        for b in j.baselines:
+            rows.append((b.name.replace("_", "-"), b.gains.as_dict(), b.objective, b.verdict.absolutely_stable))
+        for name, g, obj, ok in rows:
+            txt = gains_text(g, m_s)
+            t.add_row(name, *(txt[c] for c in ("k", "w0", "m_s_ff", "m_m_ff", "b_s_ff", "b_m_ff", "b_c")),
+                      f"{obj:.4g}", "[green]yes[/]" if ok else "[red]no[/]")
+        con.print(t)
+        r = j.rules
+        if r:
+            con.print(f"  m_s_ff limits at this k, w0: paper rule (14) {r['paper']:.4g} kg · corrected rule "
+                      f"{r['corrected']:.4g} kg · exact boundary {r['exact']:.4g} kg")
+        if j.verdict is not None:
+            colour = "green" if j.verified else "red"
+            con.print(f"  [{colour}]{j.verdict.message}[/]")
+        if j.reason:
+            con.print(f"  [red]no verified design:[/] {j.reason}")
+        if j.simulation:
+            keys = [k for k, v in j.simulation.items() if isinstance(v, (int, float))][:6]
+            con.print("  simulation: " + ", ".join(f"{k} = {j.simulation[k]:.4g}" for k in keys))
+    con.print(f"wrote {path}")

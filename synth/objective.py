@@ -1,0 +1,92 @@
+"""Transparency metrics: how far the impedance the user feels is from the environment's.
+
+The default (DESIGN.md §4) is a Bode-plot distance, the complex logarithm of the ratio
+
+.. math::
+
+    J = \\frac{1}{N_e N_\\omega} \\sum_{e} w_e \\sum_{\\omega} \\left| \\ln \\frac{z_t(j\\omega)}{z_e(j\\omega)} \\right|^2
+
+(real part: magnitude error in nepers; imaginary part: phase error in radians), averaged with
+the per-environment weights ``w_e`` (normalised to mean 1) over ``objective.points`` log-spaced
+frequencies of ``objective.band_hz``.  The other metrics are ``magnitude_db`` (mean squared
+error in dB), ``relative`` (mean ``|z_t/z_e - 1|²``, a trap as the objective: see DESIGN.md) and
+``worst_case`` (largest ``|ln(z_t/z_e)|`` over band and environments).
+
+These are numpy evaluations used for reporting and by the checkers of a result; the
+optimization backends build their own symbolic versions.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .model import Gains, Plant, TwoPort, band_omega, environment_impedance
+from .problem import Joint
+
+METRICS = ("log", "magnitude_db", "relative", "worst_case")
+
+
+def ratio(joint: Joint, gains: Gains, plant: Plant) -> NDArray[np.complex128]:
+    """``z_t / z_e`` over the band for every environment, shape ``(points, n_env)``."""
+    w = band_omega(joint)
+    s = 1j * w
+    z_e = environment_impedance(s, joint.environments)  # type: ignore[arg-type]
+    return TwoPort(plant, gains, joint.controller.tau).z_t(s, z_e) / z_e
+
+
+def metric_value(r: NDArray[np.complex128], metric: str, weights: NDArray[np.float64]) -> float:
+    """One metric from the ratio array ``r`` of shape ``(points, n_env)``.
+
+    Parameters
+    ----------
+    r : ndarray of complex, shape (n_freq, n_env)
+    metric : {"log", "magnitude_db", "relative", "worst_case"}
+    weights : ndarray, shape (n_env,)
+        Normalised to mean 1 here.
+    """
+    w = weights / weights.mean()
+    if metric == "log":
+        e = np.abs(np.log(r)) ** 2
+    elif metric == "magnitude_db":
+        e = (20.0 * np.log10(np.abs(r))) ** 2
+    elif metric == "relative":
+        e = np.abs(r - 1.0) ** 2
+    elif metric == "worst_case":
+        return float(np.max(np.abs(np.log(r)) * w[None, :]))
+    else:
+        raise ValueError(f"unknown metric {metric!r}")
+    return float(np.mean(e * w[None, :]))
+
+
+def objective(joint: Joint, gains: Gains, plants: list[Plant] | None = None, metric: str | None = None) -> float:
+    """The joint's objective for ``gains``: its metric, aggregated over the robot box.
+
+    Parameters
+    ----------
+    joint : Joint
+    gains : Gains
+    plants : list of Plant, optional
+        Corners of the robot box; default the joint's nominal plant.  A robust objective takes
+        the ``worst`` corner or the ``mean`` over corners (``objective.robust``).
+    metric : str, optional
+        Override ``objective.metric``.
+
+    Returns
+    -------
+    float
+    """
+    from .model import nominal_plant
+
+    obj = joint.objective
+    metric = metric or obj.metric  # type: ignore[union-attr]
+    plants = plants or [nominal_plant(joint)]
+    weights = np.array([e.weight for e in joint.environments])  # type: ignore[union-attr]
+    values = [metric_value(ratio(joint, gains, p), metric, weights) for p in plants]
+    return float(max(values) if obj.robust == "worst" else np.mean(values))  # type: ignore[union-attr]
+
+
+def errors_db_deg(joint: Joint, gains: Gains, plant: Plant) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Magnitude error (dB) and phase error (degrees) of ``z_t/z_e``, each ``(points, n_env)``."""
+    r = ratio(joint, gains, plant)
+    return 20.0 * np.log10(np.abs(r)), np.degrees(np.angle(r))

@@ -1,0 +1,89 @@
+"""The paper's hand-derived gain rules, their corrected form, and the exact boundary.
+
+The paper (§6, eq. 14) keeps ``b'_m = b'_s = m'_m = 0`` and allows
+
+.. math::
+
+    m'_s \\le \\min\\left(m_s,\\; \\frac{k}{0.125\\,\\omega_0^2},\\; \\frac{b_m b_s}{1.3\\,k}\\right).
+
+Its eq. 22 over-bounds ``|Im z12 z21|``: the maximum of ``2x/(1+x²)²`` is ``0.6495`` (at
+``x = 1/√3``), so the corrected sufficient rule replaces 1.3 by 0.325 (DESIGN.md §3), and the
+combined bound (eq. 15, printed wrongly as ``7.0√b_m·b_s``) is ``w0·m'_s ≤ 2.48 √(b_m b_s)``.
+The exact boundary is what the checker finds by bisection on ``m_s_ff``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .certify import certify_box
+from .model import Gains, Plant
+
+IM_PEAK = 0.6495190528383290
+"""max over x >= 0 of 2x/(1+x²)², reached at x = 1/√3 (the paper's 1.3 is 2× this, doubled again)."""
+RE_PEAK = 0.125
+"""max over u >= 0 of u(1-u)/(1+u)², reached at u = 1/3 (eq. 21)."""
+
+
+@dataclass(frozen=True)
+class RuleBounds:
+    """Upper limits on ``m_s_ff`` (kg) at a given k and w0.
+
+    Attributes
+    ----------
+    paper : float
+        Eq. 14 as printed: ``min(m_s, k/(0.125 w0²), b_m b_s/(1.3 k))``.
+    corrected : float
+        Eq. 14 with the corrected constant: ``min(m_s, k/(0.125 w0²), b_m b_s/(0.325 k))``.
+    combined_paper : float
+        The paper's eq. 15 read literally, ``7.0 √b_m b_s / w0``.
+    combined_correct : float
+        The true combination of eq. 14 over k, ``2.48 √(b_m b_s) / w0``.
+    exact : float
+        Largest ``m_s_ff`` the exact checker certifies (others at zero), capped at ``4 m_s``.
+    """
+
+    paper: float
+    corrected: float
+    combined_paper: float
+    combined_correct: float
+    exact: float
+
+
+def paper_rule(plant: Plant, k: float, w0: float) -> float:
+    """``m_s_ff`` of the paper's rule (14), kg."""
+    return min(plant.m_s, k / (RE_PEAK * w0 ** 2), plant.b_m * plant.b_s / (1.3 * k))
+
+
+def rule_bounds(plants: list[Plant], k: float, w0: float, tau: float) -> RuleBounds:
+    """All limits on ``m_s_ff`` for the worst plant of the box (lowest dampings)."""
+    b_m = min(p.b_m for p in plants)
+    b_s = min(p.b_s for p in plants)
+    m_s = min(p.m_s for p in plants)
+    worst = Plant(max(p.m_m for p in plants), b_m, m_s, b_s)
+    paper = paper_rule(worst, k, w0)
+    corrected = min(m_s, k / (RE_PEAK * w0 ** 2), b_m * b_s / (IM_PEAK / 2 * k))
+    combined_paper = 7.0 * math.sqrt(b_m) * b_s / w0
+    combined_correct = math.sqrt(b_m * b_s) / (w0 * math.sqrt(RE_PEAK * IM_PEAK / 2))
+    return RuleBounds(paper, corrected, combined_paper, combined_correct,
+                      exact_boundary(plants, Gains(k=k, w0=w0), tau, "m_s_ff", hi=4 * max(m_s, 1e-6)))
+
+
+def exact_boundary(plants: list[Plant], gains: Gains, tau: float, name: str, hi: float, lo: float = 0.0,
+                   xtol: float = 1e-7) -> float:
+    """Largest value of gain ``name`` in ``[lo, hi]`` that the checker certifies, by bisection.
+
+    Returns ``lo`` when even ``lo`` is not certified (the caller checks), ``hi`` when all is.
+    """
+    def ok(x: float) -> bool:
+        return certify_box(plants, gains.with_(**{name: x}), tau).absolutely_stable
+
+    if ok(hi):
+        return hi
+    if not ok(lo):
+        return lo
+    while hi - lo > xtol * max(1.0, abs(hi)):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return lo
