@@ -29,7 +29,7 @@ def gains_text(g: dict[str, float], m_s: float | None = None) -> dict[str, str]:
     """Gains in the units people use: N/cm, Hz, kg (with % of m_s), N·s/m."""
     out = {"k": f"{g['k'] / 100:.4g} N/cm", "w0": f"{g['w0'] / (2 * math.pi):.4g} Hz",
            "m_m_ff": f"{g['m_m_ff']:.4g} kg", "b_m_ff": f"{g['b_m_ff']:.4g} N·s/m",
-           "m_s_ff": f"{g['m_s_ff']:.4g} kg" + (f" ({100 * g['m_s_ff'] / m_s:.1f} % m_s)" if m_s else ""),
+           "m_s_ff": f"{g['m_s_ff']:.4g} kg" + (f" ({100 * g['m_s_ff'] / m_s:.1f} %)" if m_s else ""),
            "b_s_ff": f"{g['b_s_ff']:.4g} N·s/m", "b_c": f"{g['b_c']:.4g} N·s/m"}
     return out
 
@@ -63,21 +63,21 @@ def solve_tables(result: "DesignResult", path: Path) -> None:
     for j in result.joints:
         m_s = j.plant["slave"]["mass"]
         m_s = 0.5 * sum(m_s) if isinstance(m_s, list) else m_s
-        t = Table(title=f"{result.problem} / {j.name} — {result.method}")
-        t.add_column("design")
-        for col in ("k", "w0", "m_s_ff", "m_m_ff", "b_s_ff", "b_m_ff", "b_c"):
-            t.add_column(col, justify="right")
-        t.add_column("objective", justify="right")
-        t.add_column("certified", justify="center")
         rows = []
         if j.gains is not None:
             rows.append((result.method, j.gains.as_dict(), j.objective, True))
         for b in j.baselines:
-            rows.append((b.name.replace("_", "-"), b.gains.as_dict(), b.objective, b.verdict.absolutely_stable))
-        for name, g, obj, ok in rows:
-            txt = gains_text(g, m_s)
-            t.add_row(name, *(txt[c] for c in ("k", "w0", "m_s_ff", "m_m_ff", "b_s_ff", "b_m_ff", "b_c")),
-                      f"{obj:.4g}", "[green]yes[/]" if ok else "[red]no[/]")
+            if b.name.replace("_", "-") != result.method:
+                rows.append((b.name.replace("_", "-"), b.gains.as_dict(), b.objective, b.verdict.absolutely_stable))
+        t = Table(title=f"{result.problem} / {j.name}")
+        t.add_column("")
+        for name, *_ in rows:
+            t.add_column(name, justify="right")
+        texts = [gains_text(g, m_s) for _, g, _, _ in rows]
+        for gain in ("k", "w0", "m_s_ff", "m_m_ff", "b_s_ff", "b_m_ff", "b_c"):
+            t.add_row(gain, *(txt[gain] for txt in texts))
+        t.add_row(f"objective ({j.metric})", *(f"{obj:.4g}" for _, _, obj, _ in rows))
+        t.add_row("certified", *("[green]yes[/]" if ok else "[red]no[/]" for *_, ok in rows))
         con.print(t)
         r = j.rules
         if r:
