@@ -85,9 +85,9 @@ class Verdict:
     ----------
     absolutely_stable : bool
     min_eta : float
-        Smallest η at an interior minimum or the high-frequency end; the DC limit η → 1 that
-        every design shares is excluded (its side is in ``dc_margin``).  ``inf`` when η has no
-        interior minimum.
+        Smallest η at an interior extremum or the high-frequency end; the DC limit η → 1 that
+        every design shares is excluded (which side of 1 it approaches from is ``dc_margin``).
+        ``1.0`` at ``worst_frequency_rad_s = 0`` when η has no interior extremum.
     worst_frequency_rad_s : float
         Where ``min_eta`` is reached (or the binding condition fails), rad/s.
     certificate : str
@@ -100,6 +100,13 @@ class Verdict:
     dc_margin : float
         Normalised 3c quadratic form as ω → 0 (``Q ω²/(2 k²) / a``-like, dimensionless);
         negative means η < 1 just above DC.
+    margin : float
+        Normalised 3c margin, the minimum over ω of
+        :math:`\mu = Q / (a^2 + 2a|\operatorname{Re} p|)` (≤ 1; ≥ 0 iff 3c holds).  Unlike
+        ``η - 1`` it does not vanish at DC, so it says how close a design is to the boundary.
+        Located on a log grid plus the critical points (not part of the certificate).
+    margin_frequency_rad_s : float
+        Where ``margin`` is smallest.
     corner : dict or None
         The plant of the binding corner for a robust box.
     witness : dict or None
@@ -115,6 +122,8 @@ class Verdict:
     message: str
     conditions: tuple[Condition, ...]
     dc_margin: float = 0.0
+    margin: float = 0.0
+    margin_frequency_rad_s: float = 0.0
     corner: dict[str, float] | None = None
     witness: dict[str, Any] | None = field(default=None)
 
@@ -122,6 +131,7 @@ class Verdict:
         """JSON-ready mapping (the ``verification`` block of result.json)."""
         d = asdict(self)
         d["min_eta"] = _finite(self.min_eta)
+        d["margin"] = _finite(self.margin)
         d["conditions"] = [{**asdict(c), "value": _finite(c.value)} for c in self.conditions]
         if d["witness"] is None:
             d.pop("witness")
@@ -223,6 +233,27 @@ def _margins(tp: TwoPort, w: NDArray[np.float64]) -> tuple[NDArray[np.float64], 
     return r11, r22, m
 
 
+def normalised_margin(tp: TwoPort, w: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The normalised 3c margin ``μ(ω) = Q / (a² + 2a|Re p|)``, shape of ``w``.
+
+    .. math:: \mu = \frac{a^2 - 2a\operatorname{Re}p - (\operatorname{Im}p)^2}{a^2 + 2a|\operatorname{Re}p|}
+
+    ``-inf`` where ``a <= 0`` (3a or 3b fails or the ports are lossless).
+    """
+    z11, z12, z21, z22 = tp.z(1j * np.asarray(w, dtype=float))
+    a = 2.0 * z11.real * z22.real
+    p = z12 * z21
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mu = (a * a - 2.0 * a * p.real - p.imag ** 2) / (a * a + 2.0 * a * np.abs(p.real))
+    return np.where(a > 0, mu, -np.inf)
+
+
+def _margin_min(tp: TwoPort, w: NDArray[np.float64]) -> tuple[float, float]:
+    mu = normalised_margin(tp, w)
+    j = int(np.argmin(mu))
+    return float(mu[j]), float(w[j])
+
+
 # --------------------------------------------------------------------------------------------
 # exact certificate (continuous controller)
 
@@ -294,7 +325,7 @@ def _exact(tp: TwoPort) -> Verdict:
         i = int(np.argmin(m))
         min_eta, w_star = 1.0 + float(m[i]), float(omega[i])
     else:
-        min_eta, w_star = math.inf, 0.0
+        min_eta, w_star = 1.0, 0.0     # no interior extremum: the infimum is the DC limit η → 1
     if eta_inf < min_eta:
         min_eta, w_star = eta_inf, math.inf
     holds_c = a > 0 and min_eta >= 1.0 - TOL and dc_margin >= -TOL
@@ -307,7 +338,9 @@ def _exact(tp: TwoPort) -> Verdict:
     c_a = Condition("3a", r11 >= -TOL * scale, r11, None)
     c_b = Condition("3b", r22 >= -TOL * scale, r22, None)
     c_c = Condition("3c", bool(holds_c), min_eta, w_star if math.isfinite(w_star) else None)
-    return _verdict((c_a, c_b, c_c), min_eta, w_star, "exact", dc_margin)
+    w_mu = np.concatenate([g.w0 * np.logspace(-4.0, 4.0, 240), omega])
+    verdict = _verdict((c_a, c_b, c_c), min_eta, w_star, "exact", dc_margin)
+    return _replace(verdict, **dict(zip(("margin", "margin_frequency_rad_s"), _margin_min(tp, w_mu))))
 
 
 # --------------------------------------------------------------------------------------------
@@ -353,8 +386,10 @@ def _grid(tp: TwoPort) -> Verdict:
             inner = inner[np.argsort(arr[inner])[:64]]
         best_v, best_w = (float(arr[-1]), float(grid[-1]))
         if not inner.size:
+            if which == 2 and arr[0] <= best_v:
+                return 0.0, 0.0        # η rises from its DC limit 1: report that limit
             j = int(np.argmin(arr))
-            return float(arr[j]), float(grid[j])
+            return float(arr[j]), (0.0 if j == 0 else float(grid[j]))
         for j in inner:
             lo_w, hi_w = grid[j - 1], grid[j + 1]
             f = lambda x: float(_margins(tp, np.array([x]))[which][0])  # noqa: E731
@@ -362,6 +397,8 @@ def _grid(tp: TwoPort) -> Verdict:
             v, w = (float(res.fun), float(res.x)) if res.fun < arr[j] else (float(arr[j]), float(grid[j]))
             if v < best_v:
                 best_v, best_w = v, w
+        if which != 2 and arr[0] <= best_v + 1e-12 * max(1.0, abs(best_v)):
+            return float(arr[0]), 0.0      # Re z is lowest as ω → 0 (b - k·tau)
         return best_v, best_w
 
     (v11, w11), (v22, w22) = refine(0, margin_arrays[0]), refine(1, margin_arrays[1])
@@ -375,6 +412,7 @@ def _grid(tp: TwoPort) -> Verdict:
     c_b = Condition("3b", v22 >= -TOL * scale, v22, w22)
     c_c = Condition("3c", vc >= -TOL and tail_ok, 1.0 + vc, wc)
     verdict = _verdict((c_a, c_b, c_c), 1.0 + vc, wc, "grid", low_end)
+    verdict = _replace(verdict, **dict(zip(("margin", "margin_frequency_rad_s"), _margin_min(tp, grid))))
     if not tail_ok and verdict.absolutely_stable:
         return _replace(verdict, absolutely_stable=False, binding="3c",
                         message="not certified: no tail bound holds below 1e9 rad/s (b_c too large against the dampings)")
@@ -398,7 +436,8 @@ def _verdict(conds: tuple[Condition, ...], min_eta: float, w_star: float, cert: 
     stable = not failing
     if failing:
         c = failing[0]
-        where = "at every frequency" if c.frequency_rad_s is None else f"at {_hz_text(c.frequency_rad_s)}"
+        where = ("at every frequency" if c.frequency_rad_s is None else "as ω → 0" if c.frequency_rad_s == 0
+                 else f"at {_hz_text(c.frequency_rad_s)}")
         if c.name == "3c":
             msg = f"3c fails {where}, min η = {min_eta:.4g}"
         else:
@@ -408,7 +447,7 @@ def _verdict(conds: tuple[Condition, ...], min_eta: float, w_star: float, cert: 
         w = c.frequency_rad_s if c.frequency_rad_s is not None else w_star
     else:
         binding = "3c"
-        where = "DC limit only" if not math.isfinite(min_eta) else f"min η = {min_eta:.4g} at {_hz_text(w_star)}"
+        where = ("η rises from its DC limit 1" if w_star == 0 else f"min η = {min_eta:.4g} at {_hz_text(w_star)}")
         msg = f"absolutely stable ({cert} certificate): {where}"
         w = w_star
     w = 0.0 if w is None or not math.isfinite(w) else float(w)
