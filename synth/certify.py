@@ -102,7 +102,7 @@ class Verdict:
         negative means η < 1 just above DC.
     margin : float
         Normalised 3c margin, the minimum over ω of
-        :math:`\mu = Q / (a^2 + 2a|\operatorname{Re} p|)` (≤ 1; ≥ 0 iff 3c holds).  Unlike
+        :math:`\\mu = Q / (a^2 + 2a|\\operatorname{Re} p|)` (≤ 1; ≥ 0 iff 3c holds).  Unlike
         ``η - 1`` it does not vanish at DC, so it says how close a design is to the boundary.
         Located on a log grid plus the critical points (not part of the certificate).
     margin_frequency_rad_s : float
@@ -236,7 +236,7 @@ def _margins(tp: TwoPort, w: NDArray[np.float64]) -> tuple[NDArray[np.float64], 
 def normalised_margin(tp: TwoPort, w: NDArray[np.float64]) -> NDArray[np.float64]:
     """The normalised 3c margin ``μ(ω) = Q / (a² + 2a|Re p|)``, shape of ``w``.
 
-    .. math:: \mu = \frac{a^2 - 2a\operatorname{Re}p - (\operatorname{Im}p)^2}{a^2 + 2a|\operatorname{Re}p|}
+    .. math:: \\mu = \\frac{a^2 - 2a\\operatorname{Re}p - (\\operatorname{Im}p)^2}{a^2 + 2a|\\operatorname{Re}p|}
 
     ``-inf`` where ``a <= 0`` (3a or 3b fails or the ports are lossless).
     """
@@ -278,6 +278,13 @@ def _positive_real_roots(c: NDArray[np.float64]) -> NDArray[np.float64]:
     c = P.polytrim(np.asarray(c, dtype=float), tol=0)
     if len(c) < 2 or not np.any(c):
         return np.empty(0)
+    # top coefficients below round-off at every u <= 1e12 (the largest u used) only add roots
+    # beyond it, and a tiny (e.g. subnormal) leading coefficient overflows the companion matrix
+    with np.errstate(divide="ignore"):
+        log_top = np.log(np.abs(c)) + np.arange(len(c)) * math.log(1e12)
+    c = c[: int(np.flatnonzero(log_top >= np.max(log_top) + math.log(1e-16))[-1]) + 1]
+    if len(c) < 2:
+        return np.empty(0)
     scale = np.max(np.abs(c))
     r = P.polyroots(c / scale)
     keep = (np.abs(r.imag) <= 1e-7 * np.maximum(1.0, np.abs(r.real))) & (r.real > 0)
@@ -289,6 +296,14 @@ def _positive_real_roots(c: NDArray[np.float64]) -> NDArray[np.float64]:
         ok = dv != 0
         u = np.where(ok, u - P.polyval(u, c) / np.where(ok, dv, 1.0), u)
     return u[u > 0]
+
+
+def _drop_noise(c: NDArray[np.float64], bound: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``c`` with every coefficient round-off alone could produce (``|c_i| <= 1e-12 bound_i``) set to 0."""
+    out = np.array(c, dtype=float)
+    n = min(out.size, len(bound))
+    out[:n][np.abs(out[:n]) <= 1e-12 * np.asarray(bound)[:n]] = 0.0
+    return out
 
 
 def _exact(tp: TwoPort) -> Verdict:
@@ -308,6 +323,17 @@ def _exact(tp: TwoPort) -> Verdict:
     pn = P.polysub(a_term, big_a)                                               # (a - Re p) ω²(1+u)⁴
     dd = P.polyadd(P.polymul(big_a, big_a), P.polymul(wu, P.polymul(big_b, big_b)))  # |p|² ω⁴(1+u)⁸
     crit = P.polysub(2 * P.polymul(P.polyder(pn), dd), P.polymul(pn, P.polyder(dd)))
+    # The same sums on absolute values bound each coefficient's round-off; a coefficient below
+    # that bound (e.g. the top one of crit when b_c != 0, exactly 0 in exact arithmetic) is
+    # zeroed, else it adds a spurious huge root that ruins the companion matrix's small roots.
+    ab = np.abs
+    e_a = P.polyadd(P.polymul(wu, P.polymul(ab(rn1), ab(rn2))), P.polymul(ab(in1), ab(in2)))
+    e_b = P.polyadd(P.polymul(ab(rn1), ab(in2)), P.polymul(ab(rn2), ab(in1)))
+    e_pn = P.polyadd(ab(a_term), e_a)
+    e_dd = P.polyadd(P.polymul(e_a, e_a), P.polymul(wu, P.polymul(e_b, e_b)))
+    e_crit = P.polyadd(2 * P.polymul(ab(P.polyder(e_pn)), e_dd), P.polymul(e_pn, ab(P.polyder(e_dd))))
+    e_n = P.polyadd(P.polyadd(a * ab(a_term), 2 * a * e_a), P.polymul(e_b, e_b))
+    crit, n_poly = _drop_noise(crit, e_crit), _drop_noise(n_poly, e_n)
     cand = np.concatenate([_positive_real_roots(crit), _positive_real_roots(n_poly)])
     cand = cand[np.isfinite(cand) & (cand < 1e12)]
     omega = w0 * np.sqrt(cand)
@@ -316,7 +342,7 @@ def _exact(tp: TwoPort) -> Verdict:
     scale_dc = max(g.k * g.k * max(a, 1e-300), 1e-300)
     dc_margin = float(P.polyval(0.0, n_poly) / scale_dc) if g.k > 0 else 0.0
     # high-frequency limit: z12, z21 -> b_c, so η -> (a - b_c²)/b_c² (∞ when b_c = 0)
-    eta_inf = math.inf if g.b_c == 0 else (a - g.b_c ** 2) / g.b_c ** 2 if a > 0 else -math.inf
+    eta_inf = math.inf if g.b_c ** 2 == 0 else (a - g.b_c ** 2) / g.b_c ** 2 if a > 0 else -math.inf
 
     m = _margins(tp, omega)[2] if omega.size else np.empty(0)
     # interior minima only: among candidates, those that are local minima of η (roots of N are

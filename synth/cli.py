@@ -150,9 +150,85 @@ def _write_reports(result_path: Path) -> None:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from .simulate import run_cli
+    """Run scenarios (each with its uncompensated twin), write ``.npz`` traces and PNG figures.
 
-    return run_cli(args)
+    Output folder ``--out`` (default ``results/<problem name>/simulate/``): per joint and
+    scenario ``<stem>.npz`` (the run as specified), ``<stem>.uncompensated.npz``,
+    ``<stem>.png`` (positions and forces over time) and ``<stem>.comparison.png`` (the paper's
+    Fig. 4 / Fig. 5 comparison); with ``--witness`` and an unstable design, ``<joint>.witness``
+    files showing the oscillation grow.
+    """
+    from .problem import load_problem
+    from .sim_figures import experiment_figure, trace_figure
+    from .simulate import _jsonable, resolve_gains, resolve_scenario, run, scenario_names
+
+    problem = load_problem(args.problem, args.sets)
+    out_dir = args.out or Path("results") / problem.name / "simulate"
+    joints = list(problem.joints or [])
+    several = len(joints) > 1
+    runs: list[dict[str, Any]] = []
+    witnesses: list[dict[str, Any]] = []
+    for joint in joints:
+        gains = resolve_gains(args.gains, joint)
+        names = [args.scenario] if args.scenario else scenario_names(joint)
+        for name in names:
+            spec = resolve_scenario(problem, joint, name)
+            stem = f"{joint.name}.{spec.name}" if several else spec.name
+            main = run(joint, gains, spec)
+            pair = {"compensated" if spec.compensation else "uncompensated": main}
+            if spec.compensation:
+                pair["uncompensated"] = run(joint, gains, spec.model_copy(update={"compensation": False}))
+            files = {"trace": main.save_npz(out_dir / f"{stem}.npz"),
+                     "figure": trace_figure(main, out_dir / f"{stem}.png")}
+            if "uncompensated" in pair and spec.compensation:
+                files["trace_uncompensated"] = pair["uncompensated"].save_npz(out_dir / f"{stem}.uncompensated.npz")
+                files["comparison"] = experiment_figure(spec.name, pair, out_dir / f"{stem}.comparison.png")
+            runs.append({"joint": joint.name, "scenario": spec.name, "compensated": spec.compensation,
+                         "metrics": main.metrics, "info": main.info,
+                         "metrics_uncompensated": pair["uncompensated"].metrics if spec.compensation else None,
+                         **{k: str(v) for k, v in files.items()}})
+        if args.witness:
+            witnesses.append(_simulate_witness(joint, gains, out_dir, several))
+    data = _jsonable({"problem": problem.name, "out": str(out_dir), "runs": runs,
+                      "witness": witnesses if args.witness else None})
+    if args.json:
+        _print_json(data)
+    else:
+        for r in runs:
+            m = r["metrics"]
+            sys.stdout.write(f"{r['joint']} / {r['scenario']}: position RMS {m['position_rms_m'] * 1000:.3g} mm, "
+                             f"force RMS {m['force_rms_N']:.3g} N, energy growth {m['energy_growth_1_per_s']} 1/s -> {r['trace']}\n")
+        for w in witnesses:
+            sys.stdout.write(f"{w['joint']} witness: {w['status']}" + (f" -> {w['trace']}" if w.get("trace") else "") + "\n")
+    return EXIT_OK
+
+
+def _simulate_witness(joint: Any, gains: Any, out_dir: Path, several: bool) -> dict[str, Any]:
+    """Simulate the destabilising terminations of an unstable design (``simulate --witness``)."""
+    from .certify import certify_box
+    from .model import Plant, nominal_plant, plants
+    from .sim_figures import trace_figure
+    from .simulate import witness_trace
+
+    verdict = certify_box(plants(joint), gains, joint.controller.tau)
+    entry: dict[str, Any] = {"joint": joint.name, "absolutely_stable": verdict.absolutely_stable}
+    if verdict.absolutely_stable:
+        return entry | {"status": "absolutely stable, no witness to simulate"}
+    try:
+        from .witness import find_witness
+    except ImportError:
+        return entry | {"status": "skipped (synth.witness is not available)"}
+    plant = Plant(**verdict.corner) if verdict.corner else nominal_plant(joint)
+    w = find_witness(plant, gains, joint.controller.tau, verdict)
+    if w is None:
+        return entry | {"status": "no witness found"}
+    tr = witness_trace(joint, gains, w)
+    stem = f"{joint.name}.witness" if several else "witness"
+    return entry | {"status": f"growth {tr.metrics['energy_growth_1_per_s']:.3g} 1/s simulated, "
+                              f"{w.get('growth_rate_1_per_s')} 1/s predicted",
+                    "witness": w, "metrics": tr.metrics,
+                    "trace": str(tr.save_npz(out_dir / f"{stem}.npz")),
+                    "figure": str(trace_figure(tr, out_dir / f"{stem}.png", title=f"witness ({joint.name})"))}
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:

@@ -53,8 +53,8 @@ def check_table(problem: "Problem", verdicts: dict[str, "Verdict"]) -> None:
         con.print(f"[{colour}]{name}: {v.message}[/]" + (f"  (corner {v.corner})" if v.corner else ""))
         if v.witness:
             w = v.witness
-            con.print(f"  witness: hand {w['hand']}, environment {w['environment']}, "
-                      f"growth {w['growth_rate_1_per_s']:.3g} 1/s")
+            con.print(f"  witness: hand {_term(w['hand'])}, environment {_term(w['environment'])}: "
+                      f"oscillation grows at {w['growth_rate_1_per_s']:.3g} 1/s")
 
 
 def solve_tables(result: "DesignResult", path: Path) -> None:
@@ -92,3 +92,8 @@ def solve_tables(result: "DesignResult", path: Path) -> None:
             keys = [k for k, v in j.simulation.items() if isinstance(v, (int, float))][:6]
             con.print("  simulation: " + ", ".join(f"{k} = {j.simulation[k]:.4g}" for k in keys))
     con.print(f"wrote {path}")
+
+
+def _term(t: dict[str, float]) -> str:
+    """A termination ``mass·s + damping + stiffness/s`` in readable units."""
+    return f"{t['mass']:.3g} kg, {t['damping']:.3g} N·s/m, {t['stiffness']:.4g} N/m"

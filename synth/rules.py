@@ -65,7 +65,7 @@ def rule_bounds(plants: list[Plant], k: float, w0: float, tau: float) -> RuleBou
     paper = paper_rule(worst, k, w0)
     corrected = min(m_s, k / (RE_PEAK * w0 ** 2), b_m * b_s / (IM_PEAK / 2 * k))
     combined_paper = 7.0 * math.sqrt(b_m) * b_s / w0
-    combined_correct = math.sqrt(b_m * b_s) / (w0 * math.sqrt(RE_PEAK * IM_PEAK / 2))
+    combined_correct = math.sqrt(b_m * b_s / (RE_PEAK * 1.3)) / w0     # eq. 14 as printed, maximised over k
     return RuleBounds(paper, corrected, combined_paper, combined_correct,
                       exact_boundary(plants, Gains(k=k, w0=w0), tau, "m_s_ff", hi=4 * max(m_s, 1e-6)))
 

@@ -1,0 +1,237 @@
+"""Solver backends for the synthesis of :mod:`synth.optimize`, and the numbers they share.
+
+Two backends solve the same design problem (DESIGN.md §2 and §4):
+
+* :mod:`synth.backends.convex` — cvxpy + Clarabel.  With ``k``, ``w0``, ``b_c`` and the master
+  feed-forward fixed, the slave feed-forward ``x = (m_s_ff, b_s_ff)`` enters ``z21`` affinely,
+  so ``p = z12 z21`` is affine in ``x`` and Llewellyn's 3c at a sample frequency is a
+  second-order cone; the log metric is reached by reweighted relative error.
+* :mod:`synth.backends.nlp` — CasADi + IPOPT over every free gain (real and imaginary parts
+  carried explicitly), warm-started from the best convex solutions.
+
+Both take a :class:`DesignData` — plain arrays extracted once from a validated joint — and a
+constraint-frequency sample that :mod:`synth.optimize` grows by exchange.  Each backend builds
+its own constraint expressions from the model's definitions; neither imports the checker.
+Compiled objects are keyed by :meth:`DesignData.structure` so a sweep can reuse them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..model import band_omega, joint_gains, plants
+from ..problem import GAIN_NAMES, Joint, gain_bounds
+
+LOG_SCALED = ("k", "w0")
+"""Free gains searched on a log scale (positive, bounds spanning decades)."""
+
+N_NOISE = 40
+"""Gauss–Legendre nodes of the force-noise variance integral (see :func:`noise_nodes`)."""
+
+SAFETY = 1e-5
+"""Strict-interior offset of every sampled constraint (normalised), so that round-off of the
+solvers never leaves a design a hair outside the checker's tolerance."""
+
+EXTRA_SLOTS = 64
+"""Constraint-frequency slots kept free for the exchange rounds (compiled problems keep
+their size; unused slots repeat an existing frequency)."""
+
+
+@dataclass(frozen=True)
+class DesignData:
+    """Numeric description of one joint's design problem.
+
+    Attributes
+    ----------
+    free : tuple of str
+        Free gains, in :data:`~synth.problem.GAIN_NAMES` order.
+    lo, hi : ndarray, shape (n_free,)
+        Their bounds.
+    fixed : ndarray, shape (7,)
+        Every gain's stated value (free ones: a feasible default), GAIN_NAMES order.
+    corners : ndarray, shape (n_corner, 4)
+        ``(m_m, b_m, m_s, b_s)`` of every corner of the robot box (the objective's).
+    stab : ndarray, shape (1, 4)
+        The corner that decides stability for the whole box: least dampings (see
+        :func:`design_data`).
+    env : ndarray, shape (n_env, 3)
+        ``(mass, damping, stiffness)`` of each environment.
+    weight : ndarray, shape (n_env,)
+        Environment weights normalised to mean 1.
+    band : ndarray, shape (n_band,)
+        Objective frequencies, rad/s.
+    tau : float
+        Loop delay, s.
+    metric, robust : str
+    margin : float
+        Required normalised 3c form ``Q / a² ≥ margin`` and ``Re z ≥ margin·b``.
+    noise : tuple or None
+        ``(q_m, q_s, rate_hz, limit)`` when a force-noise limit is asked.
+    """
+
+    free: tuple[str, ...]
+    lo: NDArray[np.float64]
+    hi: NDArray[np.float64]
+    fixed: NDArray[np.float64]
+    corners: NDArray[np.float64]
+    stab: NDArray[np.float64]
+    env: NDArray[np.float64]
+    weight: NDArray[np.float64]
+    band: NDArray[np.float64]
+    tau: float
+    metric: str
+    robust: str
+    margin: float
+    noise: tuple[float, float, float, float] | None
+
+    def structure(self, n_omega: int) -> tuple[object, ...]:
+        """Key of everything a compiled problem's shape depends on."""
+        return (self.free, len(self.corners), len(self.env), len(self.band), self.tau > 0, self.metric,
+                self.robust, self.noise is not None, n_omega)
+
+    def gains_vector(self, values: NDArray[np.float64]) -> NDArray[np.float64]:
+        """All seven gains with the free ones set to ``values`` (shape (n_free,))."""
+        g = self.fixed.copy()
+        for name, v in zip(self.free, values):
+            g[GAIN_NAMES.index(name)] = v
+        return g
+
+    def to_unit(self, values: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Free gains -> the solver's unit box (log scale for k and w0)."""
+        out = np.empty(len(self.free))
+        for i, name in enumerate(self.free):
+            lo, hi, v = self.lo[i], self.hi[i], min(max(values[i], self.lo[i]), self.hi[i])
+            if name in LOG_SCALED and lo > 0:
+                out[i] = math.log(v / lo) / math.log(hi / lo)
+            else:
+                out[i] = (v - lo) / (hi - lo)
+        return out
+
+    def from_unit(self, y: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Inverse of :meth:`to_unit`."""
+        out = np.empty(len(self.free))
+        for i, name in enumerate(self.free):
+            lo, hi, u = self.lo[i], self.hi[i], min(max(float(y[i]), 0.0), 1.0)
+            out[i] = lo * (hi / lo) ** u if name in LOG_SCALED and lo > 0 else lo + (hi - lo) * u
+        return out
+
+    def log_scaled(self, name: str) -> bool:
+        """True when ``name`` is searched on a log scale."""
+        i = self.free.index(name)
+        return name in LOG_SCALED and self.lo[i] > 0
+
+
+def design_data(joint: Joint) -> DesignData:
+    """Extract the arrays of :class:`DesignData` from a validated joint.
+
+    Stability over a box of plants is decided by one corner, the least damped.  The masses do
+    not enter 3a–3c at all (``Re z11 = b_m + Re(D C)``, ``Re z22 = b_s + Re(D C)``, and
+    ``z12``, ``z21`` are the controller's alone), and with ``p = z12 z21`` fixed the form
+
+    .. math:: Q(a) = (1-\mu) a^2 - 2a\operatorname{Re}p - (\operatorname{Im}p)^2
+
+    increases with ``a = 2 Re z11 Re z22`` wherever it is non-negative (``a ≥ Re p + |p|``),
+    while ``a`` and ``Re z/b`` increase with the dampings.  So the constraints are imposed at
+    ``(min b_m, min b_s)`` only; the checker still certifies every corner.
+
+    Raises
+    ------
+    InputError
+        A force-noise limit without ``controller.rate_hz`` or without any encoder resolution.
+    """
+    from ..errors import InputError
+
+    bounds = gain_bounds(joint)
+    free = tuple(n for n in GAIN_NAMES if n in bounds)
+    lo = np.array([bounds[n][0] for n in free], dtype=float)
+    hi = np.array([bounds[n][1] for n in free], dtype=float)
+    g = joint_gains(joint).as_dict()
+    fixed = np.array([g[n] for n in GAIN_NAMES], dtype=float)
+    for i, n in enumerate(free):   # a free gain's default: its stated value clipped into bounds
+        j = GAIN_NAMES.index(n)
+        fixed[j] = min(max(fixed[j], lo[i]), hi[i])
+    corners = np.array([[p.m_m, p.b_m, p.m_s, p.b_s] for p in plants(joint)], dtype=float)
+    stab = np.array([[corners[:, 0].max(), corners[:, 1].min(), corners[:, 2].max(), corners[:, 3].min()]])
+    envs = joint.environments or []
+    env = np.array([[e.mass, e.damping, e.stiffness] for e in envs], dtype=float)
+    w = np.array([e.weight for e in envs], dtype=float)
+    obj, con = joint.objective, joint.constraints
+    noise = None
+    if con is not None and con.force_noise_rms_max is not None:
+        c = joint.controller
+        if c.rate_hz is None:
+            raise InputError("constraints.force_noise_rms_max: needs controller.rate_hz (the estimators are "
+                             f"discrete), got rate_hz = null and a limit of {con.force_noise_rms_max:g} N")
+        q_m, q_s = joint.robot.master.encoder_resolution, joint.robot.slave.encoder_resolution
+        if q_m is None and q_s is None:
+            raise InputError("constraints.force_noise_rms_max: needs robot.master.encoder_resolution or "
+                             "robot.slave.encoder_resolution (m), got neither")
+        noise = (float(q_m or 0.0), float(q_s or 0.0), float(c.rate_hz), float(con.force_noise_rms_max))
+    return DesignData(free=free, lo=lo, hi=hi, fixed=fixed, corners=corners, stab=stab, env=env, weight=w / w.mean(),
+                      band=band_omega(joint), tau=float(joint.controller.tau), metric=obj.metric,  # type: ignore[union-attr]
+                      robust=obj.robust, margin=float(con.margin if con else 0.0), noise=noise)  # type: ignore[union-attr]
+
+
+def noise_nodes(n: int = N_NOISE) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Nodes ``θ_j`` in (0, π) and weights ``w_j`` (summing to 1) for the mean over θ.
+
+    .. math:: \\frac{1}{\\pi}\\int_0^\\pi f(\\theta)\\,d\\theta = \\int_0^1 f(\\pi\\xi^2)\\,2\\xi\\,d\\xi
+        \approx \sum_j w_j f(\theta_j)
+
+    Gauss–Legendre in ``ξ = sqrt(θ/π)`` crowds the nodes toward ``θ ≈ w0 T``, where the
+    estimators' gain changes; 40 nodes match a 400 000-point midpoint rule to ~1e-8.
+    """
+    x, wt = np.polynomial.legendre.leggauss(n)
+    xi = 0.5 * (x + 1.0)
+    return math.pi * xi * xi, wt * xi
+
+
+def constraint_grid(data: DesignData, per_decade: int = 16) -> NDArray[np.float64]:
+    """Initial constraint frequencies (rad/s), log-spaced over every scale that matters.
+
+    From ``1e-2`` of the slowest scale (lowest ``w0``, lowest ``sqrt(k/m)``) to 30× the fastest
+    (highest ``w0``, ``1/tau``), ``per_decade`` points per decade; shape ``(n,)``.
+    """
+    w0_lo, w0_hi = _range(data, "w0")
+    k_lo, k_hi = _range(data, "k")
+    m_max = float(data.corners[:, [0, 2]].max())
+    slow = min(w0_lo, math.sqrt(max(k_lo, 1e-9) / max(m_max, 1e-9)), 1.0)
+    fast = max(w0_hi, math.sqrt(max(k_hi, 1.0) / max(float(data.corners[:, [0, 2]].min()), 1e-6)))
+    if data.tau > 0:
+        fast = max(fast, 3.0 / data.tau)
+    lo, hi = math.log10(1e-2 * slow), math.log10(30.0 * fast)
+    return np.logspace(lo, hi, int(math.ceil(per_decade * (hi - lo))) + 1)
+
+
+def normaliser(data: DesignData, omega: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Fixed per-frequency scale of the 3c form ``Q = a² − 2a Re p − (Im p)²``, shape of ``omega``.
+
+    .. math:: N(\\omega) = a_0 \\left(a_0 + 2 k_{ref}^2/\\omega^2\\right), \\quad a_0 = 2 b_m b_s
+
+    with the smallest corner dampings and the geometric middle of the ``k`` range: ``Q/N`` is
+    of order one both near DC (``Q ≈ 2a k²/ω²``) and at high frequency (``Q → a²``).
+    """
+    a0 = 2.0 * float(data.stab[0, 1] * data.stab[0, 3])
+    k_lo, k_hi = _range(data, "k")
+    k_ref = math.sqrt(max(k_lo, 1e-9) * max(k_hi, 1e-9))
+    return a0 * (a0 + 2.0 * k_ref ** 2 / np.asarray(omega) ** 2)
+
+
+def padded(omega: NDArray[np.float64], size: int) -> NDArray[np.float64]:
+    """``omega`` sorted and padded to ``size`` by repeating its last value."""
+    w = np.sort(np.asarray(omega, dtype=float))
+    if len(w) > size:
+        raise ValueError(f"{len(w)} constraint frequencies exceed the compiled size {size}")
+    return np.concatenate([w, np.full(size - len(w), w[-1])])
+
+
+def _range(data: DesignData, name: str) -> tuple[float, float]:
+    if name in data.free:
+        i = data.free.index(name)
+        return float(data.lo[i]), float(data.hi[i])
+    v = float(data.fixed[GAIN_NAMES.index(name)])
+    return v, v

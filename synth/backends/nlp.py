@@ -1,0 +1,352 @@
+"""Full non-convex design problem in CasADi, solved by IPOPT.
+
+Decision variables are the free gains mapped to the unit box (log scale for ``k`` and ``w0``),
+plus epigraph variables for a worst-case metric or a worst-corner objective.  Every complex
+quantity is carried as an explicit (real, imaginary) pair of ``SX`` vectors over frequency: at
+``s = jω``, with ``u = ω/w0``,
+
+.. math::
+
+    F_1 = \\frac{1 - j u}{1 + u^2}, \\quad F_2 = F_1^2, \\quad D = \\cos\\omega\\tau - j\\sin\\omega\\tau,
+    \\quad C = b_c - j k/\\omega,
+
+and ``z11 … z22``, ``z_t`` and ``r = z_t/z_e`` follow DESIGN.md §1.  The metric of ``r`` is
+``(ln|r|)² + (arg r)²`` (``log``), ``(20 log10|r|)²`` (``magnitude_db``), ``|r − 1|²``
+(``relative``) or the largest weighted ``|ln r|`` (``worst_case``, by epigraph).
+
+Constraints at each sample frequency and corner (``μ`` = required margin, ``N(ω)`` the fixed
+normaliser of :func:`synth.backends.normaliser`):
+
+.. math::
+
+    \\frac{\\operatorname{Re} z_{11}}{b_m} \\ge \\mu, \\quad
+    \\frac{\\operatorname{Re} z_{22}}{b_s} \\ge \\mu, \\quad
+    \\frac{a^2 - 2a\\operatorname{Re}p - (\\operatorname{Im}p)^2 - \\mu a^2}{N(\\omega)} \\ge \\epsilon,
+
+with ``a = 2 Re z11 Re z22``, ``p = z12 z21`` — the non-cancelling form of 3c — and, with a
+force-noise limit, ``σ²/limit² ≤ 1`` for both actuator commands (:mod:`synth.noise`'s formula,
+built here symbolically).  All numbers (plant corners, environments, band, delay, bounds,
+constraint frequencies) are parameters, so one compiled solver serves every start, every
+exchange round and every sweep point of the same structure.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import Status
+from ..problem import GAIN_NAMES
+from . import SAFETY, DesignData, noise_nodes, normaliser
+
+_STATUS = {
+    "Solve_Succeeded": Status.OPTIMAL,
+    "Solved_To_Acceptable_Level": Status.OPTIMAL_INACCURATE,
+    "Feasible_Point_Found": Status.OPTIMAL_INACCURATE,
+    "Infeasible_Problem_Detected": Status.INFEASIBLE,
+    "Maximum_Iterations_Exceeded": Status.ITERATION_LIMIT,
+    "Maximum_CpuTime_Exceeded": Status.ITERATION_LIMIT,
+    "Maximum_WallTime_Exceeded": Status.ITERATION_LIMIT,
+    "Diverging_Iterates": Status.UNBOUNDED,
+    "Restoration_Failed": Status.NUMERICAL_ERROR,
+    "Error_In_Step_Computation": Status.NUMERICAL_ERROR,
+    "Search_Direction_Becomes_Too_Small": Status.OPTIMAL_INACCURATE,
+    "Invalid_Number_Detected": Status.NUMERICAL_ERROR,
+    "Not_Enough_Degrees_Of_Freedom": Status.ERROR,
+    "Invalid_Problem_Definition": Status.ERROR,
+    "Invalid_Option": Status.ERROR,
+    "Internal_Error": Status.ERROR,
+}
+
+
+def map_status(ipopt_status: str | None) -> Status:
+    """IPOPT's ``return_status`` -> :class:`~synth.errors.Status` (unknown -> ERROR)."""
+    return _STATUS.get(str(ipopt_status), Status.ERROR)
+
+
+@dataclass(frozen=True)
+class NlpResult:
+    """One IPOPT solve.
+
+    Attributes
+    ----------
+    status : Status
+    return_status : str
+        IPOPT's own code.
+    gains : ndarray, shape (7,)
+    objective : float
+        IPOPT's objective value (the metric, aggregated over corners).
+    iterations : int
+    seconds : float
+    """
+
+    status: Status
+    return_status: str
+    gains: NDArray[np.float64]
+    objective: float
+    iterations: int
+    seconds: float
+    primal: NDArray[np.float64] | None = None
+    lam_x: NDArray[np.float64] | None = None
+    lam_g: NDArray[np.float64] | None = None
+
+
+WARM = {"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound_push": 1e-8,
+        "warm_start_mult_bound_push": 1e-8, "warm_start_slack_bound_push": 1e-8}
+"""IPOPT options of the warm solver that re-solves from a previous primal-dual solution."""
+
+
+# --- complex arithmetic on (re, im) pairs of SX ---------------------------------------------
+
+def _mul(a: tuple[Any, Any], b: tuple[Any, Any]) -> tuple[Any, Any]:
+    return a[0] * b[0] - a[1] * b[1], a[0] * b[1] + a[1] * b[0]
+
+
+def _add(*zs: tuple[Any, Any]) -> tuple[Any, Any]:
+    return sum(z[0] for z in zs), sum(z[1] for z in zs)
+
+
+def _scale(c: Any, a: tuple[Any, Any]) -> tuple[Any, Any]:
+    return c * a[0], c * a[1]
+
+
+def _div(a: tuple[Any, Any], b: tuple[Any, Any]) -> tuple[Any, Any]:
+    den = b[0] * b[0] + b[1] * b[1]
+    return (a[0] * b[0] + a[1] * b[1]) / den, (a[1] * b[0] - a[0] * b[1]) / den
+
+
+class NlpProblem:
+    """The compiled IPOPT problem for one structure.
+
+    Parameters
+    ----------
+    data : DesignData
+        Fixes the structure (free gains, counts, metric, robust aggregation, noise).
+    n_omega : int
+        Number of constraint-frequency slots.
+    """
+
+    def __init__(self, data: DesignData, n_omega: int, ipopt: dict[str, Any] | None = None) -> None:
+        import casadi as ca
+
+        self.n_omega = n_omega
+        nf, nc, ne, nb = len(data.free), len(data.corners), len(data.env), len(data.band)
+        self.log_flags = tuple(data.log_scaled(n) for n in data.free)
+        y = ca.SX.sym("y", nf)
+        ns = len(data.stab)
+        sizes = {"lo": nf, "hi": nf, "fixed": 7, "corners": 4 * nc, "stab": 4 * ns, "env": 3 * ne, "weight": ne, "band": nb,
+                 "tau": 1, "margin": 1, "omega": n_omega, "norm": n_omega, "noise": 4}
+        syms = {k: ca.SX.sym(k, v) for k, v in sizes.items()}
+        self._order = list(sizes)
+        par = ca.vertcat(*[syms[k] for k in self._order])
+        g = {n: syms["fixed"][i] for i, n in enumerate(GAIN_NAMES)}
+        for i, n in enumerate(data.free):
+            lo, hi = syms["lo"][i], syms["hi"][i]
+            g[n] = lo * ca.exp(y[i] * ca.log(hi / lo)) if self.log_flags[i] else lo + (hi - lo) * y[i]
+        tau, mu = syms["tau"], syms["margin"]
+
+        def zs(w: Any, corner: int, which: str = "corners") -> tuple[tuple[Any, Any], ...]:
+            m_m, b_m, m_s, b_s = (syms[which][4 * corner + i] for i in range(4))
+            u = w / g["w0"]
+            den = 1 + u * u
+            f1 = (1 / den, -u / den)
+            f2 = _mul(f1, f1)
+            d = (ca.cos(w * tau), -ca.sin(w * tau))
+            c = (g["b_c"] + 0 * w, -g["k"] / w)
+            s = (0 * w, w)
+            dc = _mul(d, c)
+            z11 = _add((b_m + 0 * w, m_m * w), dc)
+            z22 = _add((b_s + 0 * w, m_s * w), dc)
+            sf2 = _mul(s, f2)
+            z12 = _mul(d, _add(_scale(g["m_m_ff"], sf2), _scale(g["b_m_ff"], f1), c))
+            z21 = _mul(d, _add(_scale(g["m_s_ff"], sf2), _scale(g["b_s_ff"], f1), c))
+            return z11, z12, z21, z22
+
+        # objective, per corner
+        band = syms["band"]
+        epi_cons: list[Any] = []
+        per_corner = []
+        worst_metric = data.metric == "worst_case"
+        eps = ca.SX.sym("eps", (nc if worst_metric else 0) + (1 if nc > 1 and data.robust == "worst" else 0))
+        for c in range(nc):
+            z11, z12, z21, z22 = zs(band, c)
+            total = 0
+            for e in range(ne):
+                m_e, b_e, k_e = (syms["env"][3 * e + i] for i in range(3))
+                ze = (b_e + 0 * band, m_e * band - k_e / band)
+                zt = _add(z11, _scale(-1.0, _div(_mul(z12, z21), _add(z22, ze))))
+                r = _div(zt, ze)
+                w_e = syms["weight"][e]
+                mag2 = r[0] * r[0] + r[1] * r[1]
+                if data.metric in ("log", "worst_case"):
+                    err = (0.5 * ca.log(mag2)) ** 2 + ca.atan2(r[1], r[0]) ** 2
+                elif data.metric == "magnitude_db":
+                    err = (10.0 / math.log(10.0) * ca.log(mag2)) ** 2
+                else:
+                    err = (r[0] - 1) ** 2 + r[1] ** 2
+                if worst_metric:
+                    epi_cons.append(eps[c] ** 2 - w_e ** 2 * err)
+                else:
+                    total = total + w_e * ca.sum1(err) / (nb * ne)
+            per_corner.append(eps[c] if worst_metric else total)
+        n_epi = nc if worst_metric else 0
+        if nc > 1 and data.robust == "worst":
+            t_all = eps[n_epi]
+            epi_cons += [t_all - j for j in per_corner]
+            goal = t_all
+        else:
+            goal = sum(per_corner) / nc
+        # stability constraints at the sample frequencies
+        w = syms["omega"]
+        stab = []
+        for c in range(ns):
+            b_m, b_s = syms["stab"][4 * c + 1], syms["stab"][4 * c + 3]
+            z11, z12, z21, z22 = zs(w, c, "stab")
+            a = 2 * z11[0] * z22[0]
+            p = _mul(z12, z21)
+            q = a * a - 2 * a * p[0] - p[1] * p[1] - mu * a * a
+            stab += [z11[0] / ca.fmax(b_m, 1e-9) - mu, z22[0] / ca.fmax(b_s, 1e-9) - mu, q / syms["norm"]]
+        cons = [ca.vertcat(*stab)]
+        n_stab = 3 * ns * n_omega
+        n_noise = 0
+        if data.noise is not None:
+            cons.append(self._noise(ca, g, syms["noise"]))
+            n_noise = 2
+        cons.append(ca.vertcat(*epi_cons) if epi_cons else ca.SX(0, 1))
+        gvec = ca.vertcat(*cons)
+        self._n = {"stab": n_stab, "noise": n_noise, "epi": int(gvec.numel()) - n_stab - n_noise}
+        xvar = ca.vertcat(y, eps)
+        self.n_free, self.n_eps = nf, int(eps.numel())
+        opts = {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes", "max_iter": 300, "tol": 1e-9,
+                                                "acceptable_tol": 1e-6, "acceptable_iter": 5, **(ipopt or {})}}
+        nlp = {"x": xvar, "p": par, "f": goal, "g": gvec}
+        self.solver = ca.nlpsol("synth_design", "ipopt", nlp, opts)
+        warm = {**opts, "ipopt": {**opts["ipopt"], **WARM}}
+        self.warm_solver = ca.nlpsol("synth_design_warm", "ipopt", nlp, warm)
+        self.corner_fn = ca.Function("corner_values", [y, par], [ca.vertcat(*self._epi_start(ca, data, zs, syms))])
+
+    # ----------------------------------------------------------------------------------------
+
+    @staticmethod
+    def _epi_start(ca: Any, data: DesignData, zs: Any, syms: dict[str, Any]) -> list[Any]:
+        """Expressions for a feasible start of the epigraph variables: per-corner worst weighted
+        ``|ln r|`` (worst_case) and per-corner mean metric."""
+        band = syms["band"]
+        out_worst, out_mean = [], []
+        nb, ne = len(data.band), len(data.env)
+        for c in range(len(data.corners)):
+            z11, z12, z21, z22 = zs(band, c)
+            worst, total = 0, 0
+            for e in range(ne):
+                m_e, b_e, k_e = (syms["env"][3 * e + i] for i in range(3))
+                ze = (b_e + 0 * band, m_e * band - k_e / band)
+                zt = _add(z11, _scale(-1.0, _div(_mul(z12, z21), _add(z22, ze))))
+                r = _div(zt, ze)
+                mag2 = r[0] * r[0] + r[1] * r[1]
+                w_e = syms["weight"][e]
+                lerr = (0.5 * ca.log(mag2)) ** 2 + ca.atan2(r[1], r[0]) ** 2
+                if data.metric == "magnitude_db":
+                    err = (10.0 / math.log(10.0) * ca.log(mag2)) ** 2
+                elif data.metric == "relative":
+                    err = (r[0] - 1) ** 2 + r[1] ** 2
+                else:
+                    err = lerr
+                worst = ca.fmax(worst, ca.mmax(w_e * ca.sqrt(lerr)))
+                total = total + w_e * ca.sum1(err) / (nb * ne)
+            out_worst.append(worst)
+            out_mean.append(total)
+        return out_worst + out_mean
+
+    @staticmethod
+    def _noise(ca: Any, g: dict[str, Any], noise: Any) -> Any:
+        """``σ²/limit²`` of the master and slave commands (see :mod:`synth.noise`)."""
+        q_m, q_s, rate, limit = noise[0], noise[1], noise[2], noise[3]
+        theta, wq = noise_nodes()
+        t = ca.DM(np.tan(theta / 2.0))
+        wq = ca.DM(wq).T
+        w0 = g["w0"]
+        om = w0 / ca.tan(w0 / (2 * rate)) * t           # s_d = j·om
+        den = om * om + w0 * w0
+        v = (om * om * w0 / den, om * w0 * w0 / den)     # s_d w0/(s_d + w0)
+        acc = _mul(v, v)
+        cpl = _add(_scale(g["b_c"], v), (g["k"] + 0 * om, 0 * om))
+        var_c = ca.mtimes(wq, cpl[0] ** 2 + cpl[1] ** 2)
+
+        def mean_sq(m_ff: Any, b_ff: Any) -> Any:
+            h = _add(_scale(m_ff, acc), _scale(b_ff + g["b_c"], v), (g["k"] + 0 * om, 0 * om))
+            return ca.mtimes(wq, h[0] ** 2 + h[1] ** 2)
+
+        master = q_s ** 2 / 12 * mean_sq(g["m_m_ff"], g["b_m_ff"]) + q_m ** 2 / 12 * var_c
+        slave = q_m ** 2 / 12 * mean_sq(g["m_s_ff"], g["b_s_ff"]) + q_s ** 2 / 12 * var_c
+        return ca.vertcat(master, slave) / limit ** 2
+
+    # ----------------------------------------------------------------------------------------
+
+    def parameters(self, data: DesignData, omega: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The parameter vector for ``data`` and constraint frequencies ``omega`` (n_omega,)."""
+        parts = {"lo": data.lo, "hi": data.hi, "fixed": data.fixed, "corners": data.corners.ravel(),
+                 "stab": data.stab.ravel(),
+                 "env": data.env.ravel(), "weight": data.weight, "band": data.band, "tau": [data.tau],
+                 "margin": [data.margin], "omega": omega, "norm": normaliser(data, omega),
+                 "noise": list(data.noise) if data.noise is not None else [0.0, 0.0, 1.0, 1.0]}
+        return np.concatenate([np.asarray(parts[k], dtype=float).ravel() for k in self._order])
+
+    def solve(self, data: DesignData, start: NDArray[np.float64], omega: NDArray[np.float64],
+              offset: float = SAFETY, warm: NlpResult | None = None) -> NlpResult:
+        """Solve from the free-gain values ``start`` (shape (n_free,)) with constraint
+        frequencies ``omega`` (shape (n_omega,)); ``offset`` is the strict-interior distance
+        ``ε`` asked of the normalised 3c form (and of 3a/3b).  With ``warm`` (an earlier result
+        of this problem) IPOPT restarts from its primal-dual point instead (``start`` ignored).
+
+        Returns
+        -------
+        NlpResult
+        """
+        t0 = time.perf_counter()
+        par = self.parameters(data, omega)
+        y0 = data.to_unit(start)
+        eps0 = self._eps_start(data, y0, par)
+        n_stab, n_noise, n_epi = self._n["stab"], self._n["noise"], self._n["epi"]
+        lbg = np.concatenate([np.full(n_stab, 0.0), np.full(n_noise, -np.inf), np.zeros(n_epi)])
+        lbg[:n_stab] = offset
+        ubg = np.concatenate([np.full(n_stab, np.inf), np.full(n_noise, 1.0 - 1e-6), np.full(n_epi, np.inf)])
+        lbx = np.concatenate([np.zeros(self.n_free), np.zeros(self.n_eps)])
+        ubx = np.concatenate([np.ones(self.n_free), np.full(self.n_eps, np.inf)])
+        try:
+            if warm is not None and warm.primal is not None:
+                solver = self.warm_solver
+                sol = solver(x0=warm.primal, lam_x0=warm.lam_x, lam_g0=warm.lam_g, p=par, lbx=lbx, ubx=ubx,
+                             lbg=lbg, ubg=ubg)
+            else:
+                solver = self.solver
+                sol = solver(x0=np.concatenate([y0, eps0]), p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            stats = solver.stats()
+            ret = str(stats.get("return_status", "unknown"))
+            x = np.asarray(sol["x"]).ravel()
+            f = float(sol["f"])
+            iters = int(stats.get("iter_count", 0))
+        except RuntimeError as exc:   # CasADi raises on evaluation errors (NaN in the model)
+            return NlpResult(Status.NUMERICAL_ERROR, f"error: {exc}", data.gains_vector(start), math.nan, 0,
+                             time.perf_counter() - t0)
+        gains = data.gains_vector(data.from_unit(x[: self.n_free]))
+        return NlpResult(map_status(ret), ret, gains, f, iters, time.perf_counter() - t0, x,
+                         np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
+
+    def _eps_start(self, data: DesignData, y0: NDArray[np.float64], par: NDArray[np.float64]) -> NDArray[np.float64]:
+        if self.n_eps == 0:
+            return np.zeros(0)
+        vals = np.asarray(self.corner_fn(y0, par)).ravel()
+        nc = len(data.corners)
+        worst, mean = vals[:nc], vals[nc:]
+        out = []
+        per = worst if data.metric == "worst_case" else mean
+        if data.metric == "worst_case":
+            out += list(worst * (1 + 1e-6))
+        if nc > 1 and data.robust == "worst":
+            out.append(float(np.max(per)) * (1 + 1e-6))
+        return np.array(out, dtype=float)

@@ -1,0 +1,485 @@
+"""Synthesis: the most transparent gains that the checker certifies absolutely stable.
+
+For one joint, :func:`optimize_joint` chooses the free gains (any subset of ``k, w0, m_m_ff,
+b_m_ff, m_s_ff, b_s_ff, b_c`` within their bounds) that minimise the objective of
+:mod:`synth.objective` subject to Llewellyn's 3a–3c (with the required margin), the bounds and
+an optional force-noise limit (:mod:`synth.noise`), over every corner of the robot box:
+
+.. math::
+
+    \\min_{g \\in [lo, hi]} \\; \\operatorname*{agg}_{c \\in \\text{corners}} J_c(g)
+    \\quad \\text{s.t.} \\quad \\operatorname{Re} z_{11} \\ge \\mu b_m,\\;
+    \\operatorname{Re} z_{22} \\ge \\mu b_s,\\; Q \\ge \\mu a^2 \\;\\; \\forall \\omega > 0,
+    \\; \\forall c, \\qquad F_{noise}(g) \\le F_{max}.
+
+The problem is non-convex in ``(k, w0)``, so the search is global in three stages:
+
+1. **coarse grid** over the free ones of ``k, w0, b_c`` (log scale for ``k``, ``w0``); at each
+   point the slave feed-forward is the solution of the convex inner problem
+   (:mod:`synth.backends.convex`, cvxpy + Clarabel, reweighted toward the log metric), and the
+   point is scored by the true objective;
+2. **multi-start NLP**: IPOPT (:mod:`synth.backends.nlp`) over all free gains from the best
+   few, mutually non-adjacent grid points (sorted by objective, then grid index: deterministic);
+3. **exchange**: the best NLP solution goes to the independent checker
+   (:func:`synth.certify.certify_box`); where a condition fails or binds, those frequencies
+   join the constraint sample and IPOPT re-solves from the current design, until the
+   certificate passes.
+
+Compiled problems are kept in ``cache`` keyed by the problem's structure, so sweeps and
+reruns pay the build once.  Nothing here prints; :mod:`synth.design` reports.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .certify import Verdict, certify_box
+from .errors import Status
+from .model import Gains, TwoPort, plants
+from .objective import objective
+from .problem import GAIN_NAMES, Joint
+
+OUTER = ("k", "w0", "b_c")
+"""Gains of the coarse grid (the others come from the convex inner problem or the NLP)."""
+
+GRID_POINTS = {0: 1, 1: 9, 2: 6, 3: 4}
+"""Coarse-grid points per outer dimension, by the number of outer dimensions."""
+
+N_STARTS = 4
+"""IPOPT starts (best non-adjacent grid points)."""
+
+MAX_ROUNDS = 10
+"""Exchange rounds (checker-driven) before giving up on a candidate."""
+
+MAX_SHARED = 4
+"""Rounds of the multi-start stage's shared sample growth."""
+
+BEST_RTOL = 1e-6
+"""A start 'reaches the best' when its objective is within this relative distance."""
+
+CLUSTER = np.array([0.92, 0.96, 0.98, 0.99, 1.0, 1.01, 1.02, 1.04, 1.08])
+"""Relative spread of the frequencies added around each dip found between samples."""
+
+_CACHE: dict[Any, Any] = {}
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """The optimizer's answer for one joint.
+
+    Attributes
+    ----------
+    gains : Gains or None
+        Certified by the checker when ``status`` has a solution; None otherwise.
+    status : Status
+    objective : float
+        The joint's objective at ``gains`` (``nan`` without gains).
+    info : dict
+        JSON-ready: backend statuses, starts, starts reaching the best, iterations, exchange
+        rounds, timings.
+    """
+
+    gains: Gains | None
+    status: Status
+    objective: float
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None) -> Outcome:
+    """Most transparent certified gains of one joint.
+
+    Parameters
+    ----------
+    joint : Joint
+        A validated joint (``load_problem(...).joints[i]``).
+    cache : dict, optional
+        Compiled cvxpy/CasADi problems, keyed by structure; a module-level cache by default.
+
+    Returns
+    -------
+    Outcome
+        ``OPTIMAL`` with certified gains; ``INFEASIBLE`` when no candidate satisfies the
+        constraints; ``NOT_VERIFIED`` when candidates exist but none passes the checker.
+    """
+    from .backends import EXTRA_SLOTS, SAFETY, constraint_grid, design_data, padded
+
+    t0 = time.perf_counter()
+    cache = _CACHE if cache is None else cache
+    data = design_data(joint)
+    box = plants(joint)
+    tau = joint.controller.tau
+    omega = constraint_grid(data)
+    size = len(omega) + EXTRA_SLOTS
+    info: dict[str, Any] = {"backend": "cvxpy+clarabel (inner) / casadi+ipopt (full)", "free": list(data.free),
+                            "corners": len(box)}
+    timings: dict[str, float] = {}
+
+    # 1. coarse grid with the convex inner problem
+    t = time.perf_counter()
+    cands = _coarse_grid(joint, data, box, omega, cache, info)
+    timings["grid"] = time.perf_counter() - t
+
+    # 2. multi-start NLP; the starts share a constraint sample that grows wherever any start's
+    #    solution dips below its constraints between samples (dense check), before the checker
+    t = time.perf_counter()
+    nlp = _compiled(cache, ("nlp", data.structure(size), tuple(data.log_scaled(n) for n in data.free)),
+                    lambda: _nlp(data, size))
+    starts = _pick_starts(cands, N_STARTS if any(c["feasible"] for c in cands) else 2)
+    points = [_free_values(data, c["gains"]) for c in starts]
+    solved = [nlp.solve(data, x, padded(omega, size)) for x in points]
+    iterations = [r.iterations for r in solved]
+    shared_rounds = 0
+    while shared_rounds < MAX_SHARED:
+        live = _distinct(data, solved)
+        new = [_dense_violations(data, _gains(solved[i].gains), omega, below=-1e-6)[0] for i in live]
+        new_w = np.unique(np.concatenate(new)) if new else np.zeros(0)
+        if new_w.size and len(omega) + CLUSTER.size * new_w.size <= size:
+            new_w = np.unique(np.outer(new_w, CLUSTER).ravel())   # a cluster: the dip moves a little
+        if not new_w.size or len(omega) + new_w.size > size:
+            break
+        omega = np.union1d(omega, new_w)
+        shared_rounds += 1
+        offset = SAFETY * 10.0 ** min(shared_rounds, 2)
+        for i in live:   # re-solve each distinct solution from itself; duplicates follow it
+            r = nlp.solve(data, _free_values(data, solved[i].gains), padded(omega, size), offset=offset,
+                          warm=solved[i])
+            iterations[i] += r.iterations
+            solved = [r if (j == i or _same(data, solved[j], solved[i])) else solved[j] for j in range(len(solved))]
+    results = []
+    for r in solved:
+        g = _gains(r.gains)
+        results.append({"res": r, "gains": g, "objective": objective(joint, g, box) if r.status.has_solution else math.inf})
+    timings["nlp"] = time.perf_counter() - t
+    good = sorted((x for x in results if math.isfinite(x["objective"])), key=lambda x: x["objective"])
+    best_j = good[0]["objective"] if good else math.inf
+    info["nlp"] = {"starts": len(starts),
+                   "starts_reaching_best": sum(1 for x in good if x["objective"] <= best_j * (1 + BEST_RTOL) + 1e-12),
+                   "statuses": [x["res"].return_status for x in results],
+                   "iterations": iterations, "shared_rounds": shared_rounds,
+                   "objectives": [_num(x["objective"]) for x in results]}
+    info["starts"] = info["nlp"]["starts"]
+    info["starts_reaching_best"] = info["nlp"]["starts_reaching_best"]
+
+    # 3. exchange rounds on the best candidates, then the convex candidates as a fallback
+    t = time.perf_counter()
+    rounds_total = 0
+    found: tuple[Gains, float, Verdict, str] | None = None
+    for cand in good[:2]:
+        g, rounds, v, w_used = _exchange(joint, data, nlp, box, tau, cand["gains"], omega, size, cand["res"])
+        rounds_total += rounds
+        if g is not None:
+            found = (g, objective(joint, g, box), v, "nlp")
+            info["constraint_frequencies"] = int(len(w_used))
+            break
+    if found is None:
+        for c in sorted((c for c in cands if c["feasible"]), key=lambda c: (c["objective"], c["index"]))[:N_STARTS]:
+            g = c["gains_obj"]
+            v = certify_box(box, g, tau)
+            if v.absolutely_stable and _noise_ok(data, g):
+                found = (g, c["objective"], v, "convex")
+                break
+    timings["exchange"] = time.perf_counter() - t
+    info["exchange_rounds"] = rounds_total
+    timings["total"] = time.perf_counter() - t0
+    info["timings_s"] = timings
+    if found is None:
+        status = Status.NOT_VERIFIED if good or any(c["feasible"] for c in cands) else Status.INFEASIBLE
+        info["status"] = status.value
+        return Outcome(None, status, math.nan, info)
+    g, j, v, source = found
+    info["source"] = source
+    info["status"] = Status.OPTIMAL.value
+    info["certificate"] = v.certificate
+    if data.noise is not None:
+        from .noise import force_noise
+
+        fn = force_noise(g, data.noise[0], data.noise[1], data.noise[2])
+        info["force_noise_rms_N"] = {"master": fn.master, "slave": fn.slave, "limit": data.noise[3]}
+    if data.margin > 0:   # the checker certifies mu = 0; the margin is checked on a refined dense grid
+        info["margin"] = {"required": data.margin, "dense_min_normalised": _dense_violations(data, g, omega)[1]}
+    return Outcome(g, Status.OPTIMAL, float(j), info)
+
+
+# --------------------------------------------------------------------------------------------
+# stages
+
+
+def _coarse_grid(joint: Joint, data: Any, box: list[Any], omega: NDArray[np.float64], cache: dict[Any, Any],
+                 info: dict[str, Any]) -> list[dict[str, Any]]:
+    """Score every coarse-grid point: inner convex solve (if any inner gain is free), true
+    objective, sampled feasibility.  Returns one dict per point (grid order)."""
+    from .backends.convex import ConvexInner, info_of, inner_free
+
+    outer = [n for n in OUTER if n in data.free]
+    n = GRID_POINTS[len(outer)]
+    axes = []
+    for name in outer:
+        i = data.free.index(name)
+        lo, hi = data.lo[i], data.hi[i]
+        axes.append(np.geomspace(lo, hi, n) if data.log_scaled(name) else np.linspace(lo, hi, n))
+    inner = inner_free(data)
+    solver = _compiled(cache, ("convex", data.structure(len(omega))), lambda: ConvexInner(data, len(omega))) \
+        if inner else None
+    out, results = [], []
+    for index in itertools.product(*[range(len(a)) for a in axes]):
+        g7 = data.fixed.copy()
+        for name, a, i in zip(outer, axes, index):
+            g7[GAIN_NAMES.index(name)] = a[i]
+        if solver is not None:
+            r = solver.solve(data, g7, omega, iterations=2)
+            results.append(r)
+            feasible = r.status.has_solution
+            g7 = r.gains
+        else:
+            feasible = _sampled_ok(data, g7, omega)
+        g = _gains(g7)
+        j = objective(joint, g, box)
+        out.append({"index": index, "gains": g7, "gains_obj": g, "objective": j, "feasible": feasible})
+    if solver is not None:
+        info["convex"] = info_of(results)
+    info["grid"] = {"outer": outer, "points": len(out), "feasible": sum(c["feasible"] for c in out)}
+    return out
+
+
+def _pick_starts(cands: list[dict[str, Any]], n: int) -> list[dict[str, Any]]:
+    """The best ``n`` feasible grid points, no two adjacent (Chebyshev distance ≥ 2 in grid
+    index); infeasible points fill up only when fewer are feasible.  Deterministic."""
+    ranked = sorted(cands, key=lambda c: (not c["feasible"], c["objective"], c["index"]))
+    chosen: list[dict[str, Any]] = []
+    for c in ranked:
+        if len(chosen) == n:
+            break
+        if all(max((abs(a - b) for a, b in zip(c["index"], d["index"])), default=2) >= 2 for d in chosen):
+            chosen.append(c)
+    return chosen
+
+
+def _same(data: Any, a: Any, b: Any, tol: float = 1e-4) -> bool:
+    """True when two NLP results hold the same free gains (unit-box distance below ``tol``)."""
+    ya, yb = data.to_unit(_free_values(data, a.gains)), data.to_unit(_free_values(data, b.gains))
+    return a.status == b.status and float(np.max(np.abs(ya - yb), initial=0.0)) < tol
+
+
+def _distinct(data: Any, solved: list[Any]) -> list[int]:
+    """Indices of the solved starts that carry a solution, one per distinct design."""
+    keep: list[int] = []
+    for i, r in enumerate(solved):
+        if r.status.has_solution and not any(_same(data, r, solved[j]) for j in keep):
+            keep.append(i)
+    return keep
+
+
+def _exchange(joint: Joint, data: Any, nlp: Any, box: list[Any], tau: float, g: Gains,
+              omega: NDArray[np.float64], size: int, last: Any = None) -> tuple[Gains | None, int, Verdict | None, NDArray[np.float64]]:
+    """Certify ``g``; while the checker (or the noise limit) rejects it, add the frequencies
+    where it fails and re-solve from it.  Returns (certified gains or None, rounds, verdict,
+    final constraint frequencies)."""
+    from .backends import SAFETY, padded
+
+    w = np.array(omega, dtype=float)
+    v = None
+    for rounds in range(MAX_ROUNDS + 1):
+        v = certify_box(box, g, tau)
+        dense, worst = _dense_violations(data, g, w)
+        margin_ok = data.margin == 0 or worst >= -1e-9
+        if v.absolutely_stable and _noise_ok(data, g) and margin_ok:
+            return g, rounds, v, w
+        if rounds == MAX_ROUNDS:
+            break
+        new = np.union1d(_failing_frequencies(v, w) if not v.absolutely_stable else np.zeros(0), dense)
+        if len(w) + len(new) > size or not new.size:
+            break
+        w = np.union1d(w, new)
+        offset = SAFETY * 10.0 ** min(rounds + 1, 2)    # a little deeper inside each round
+        r = nlp.solve(data, _free_values(data, _vector(g)), padded(w, size), offset=offset, warm=last)
+        if not r.status.has_solution:
+            break
+        g, last = _gains(r.gains), r
+    return None, MAX_ROUNDS, v, w
+
+
+def _failing_frequencies(v: Verdict, w: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Frequencies to add after a failed verdict: each failing condition's frequency and two
+    neighbours (±2 %); the DC side / high-frequency limit map to the ends of the sample."""
+    out = []
+    for c in v.conditions:
+        if c.holds or c.name == "poles":
+            continue
+        f = c.frequency_rad_s
+        if f is None or not math.isfinite(f) or f <= 0:
+            f = w.min() / 4.0 if (f is None or f <= 0) else w.max() * 4.0
+        out += [f * 0.98, f, f * 1.02]
+    if not out and v.worst_frequency_rad_s > 0:
+        f = v.worst_frequency_rad_s
+        out += [f * 0.98, f, f * 1.02]
+    return np.array(sorted(set(out)), dtype=float)
+
+
+def _normalised_rows(data: Any, g: Gains, c: NDArray[np.float64], w: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+    """``(Re z11/b_m − μ, Re z22/b_s − μ, (Q − μ a²)/N)`` at ``w`` for plant ``c``; shape of ``w`` each."""
+    from .backends import normaliser
+    from .model import Plant
+
+    z11, z12, z21, z22 = TwoPort(Plant(*c), g, data.tau).z(1j * w)
+    a = 2 * z11.real * z22.real
+    p = z12 * z21
+    return (z11.real / max(c[1], 1e-9) - data.margin, z22.real / max(c[3], 1e-9) - data.margin,
+            (a * a - 2 * a * p.real - p.imag ** 2 - data.margin * a * a) / normaliser(data, w))
+
+
+def _dense_violations(data: Any, g: Gains, w: NDArray[np.float64], limit: int = 12,
+                      below: float | None = None) -> tuple[NDArray[np.float64], float]:
+    """Local minima of the normalised constraints on a dense grid that fall below ``below``
+    (default: the sampled problem's offset) — the places the checker would find next round.
+
+    Returns at most ``limit`` frequencies (most violated first) and the smallest normalised
+    value found anywhere on the grid (``Re z/b − μ`` and ``(Q − μ a²)/N``).
+    """
+    from .backends import SAFETY
+
+    below = SAFETY if below is None else below
+    dense = np.logspace(math.log10(w.min()), math.log10(w.max()), 1500)
+    if data.tau > 0:
+        step = 2 * math.pi / data.tau / 24.0
+        dense = np.union1d(dense, np.arange(step, w.max(), step))
+    found: list[tuple[float, float]] = []
+    worst = math.inf
+    for c in data.stab:
+        rows = _normalised_rows(data, g, c, dense)
+        for k, row in enumerate(rows):
+            inner = np.flatnonzero((row[1:-1] <= row[:-2]) & (row[1:-1] <= row[2:])) + 1
+            for i in [*inner, 0, len(row) - 1]:
+                lo_w, hi_w = dense[max(i - 1, 0)], dense[min(i + 1, len(dense) - 1)]
+                local = np.linspace(lo_w, hi_w, 33)
+                vals = _normalised_rows(data, g, c, local)[k]
+                j = int(np.argmin(vals))
+                v, f = (float(vals[j]), float(local[j])) if vals[j] < row[i] else (float(row[i]), float(dense[i]))
+                worst = min(worst, v)
+                if v < below:
+                    found.append((v, f))
+    found.sort()
+    return np.array(sorted({f for _, f in found[:limit]}), dtype=float), worst
+
+
+# --------------------------------------------------------------------------------------------
+# helpers
+
+
+def _nlp(data: Any, size: int) -> Any:
+    from .backends.nlp import NlpProblem
+
+    return NlpProblem(data, size)
+
+
+def _compiled(cache: dict[Any, Any], key: Any, build: Any) -> Any:
+    if key not in cache:
+        cache[key] = build()
+    return cache[key]
+
+
+def _gains(g7: NDArray[np.float64]) -> Gains:
+    return Gains(**{n: float(v) for n, v in zip(GAIN_NAMES, g7)})
+
+
+def _vector(g: Gains) -> NDArray[np.float64]:
+    return np.array([getattr(g, n) for n in GAIN_NAMES], dtype=float)
+
+
+def _free_values(data: Any, g7: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.array([g7[GAIN_NAMES.index(n)] for n in data.free], dtype=float)
+
+
+def _sampled_ok(data: Any, g7: NDArray[np.float64], omega: NDArray[np.float64]) -> bool:
+    """3a–3c (with margin) at the sample frequencies, every corner (a screen, not a proof)."""
+    from .model import Plant
+
+    g = _gains(g7)
+    for c in data.stab:
+        z11, z12, z21, z22 = TwoPort(Plant(*c), g, data.tau).z(1j * omega)
+        a = 2 * z11.real * z22.real
+        p = z12 * z21
+        q = a * a - 2 * a * p.real - p.imag ** 2 - data.margin * a * a
+        if np.any(z11.real < data.margin * c[1]) or np.any(z22.real < data.margin * c[3]) or np.any(q < 0):
+            return False
+    return _noise_ok(data, g)
+
+
+def _noise_ok(data: Any, g: Gains) -> bool:
+    if data.noise is None:
+        return True
+    from .noise import force_noise
+
+    q_m, q_s, rate, limit = data.noise
+    return force_noise(g, q_m, q_s, rate).rms <= limit * (1 + 1e-9)
+
+
+def _num(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+# --------------------------------------------------------------------------------------------
+# brute-force reference (tests and benchmarks)
+
+
+@dataclass(frozen=True)
+class BruteForce:
+    """Best certified point of a full grid over the free gains."""
+
+    gains: Gains | None
+    objective: float
+    candidates: int
+    certified_calls: int
+    seconds: float
+
+
+def brute_force(joint: Joint, n_log: int = 12, n_lin: int = 30, ordered: bool = True) -> BruteForce:
+    """Exhaustive grid search: every combination of the free gains, each checked by the exact /
+    dense-grid checker.
+
+    Parameters
+    ----------
+    joint : Joint
+    n_log : int
+        Points per log-scaled gain (k, w0).
+    n_lin : int
+        Points per linear gain (feed-forward, b_c).
+    ordered : bool
+        Certify candidates in increasing objective and stop at the first certified one (the
+        same answer as checking all, far fewer checks); False checks every candidate.
+
+    Returns
+    -------
+    BruteForce
+    """
+    from .backends import design_data
+
+    t0 = time.perf_counter()
+    data = design_data(joint)
+    box = plants(joint)
+    axes = []
+    for i, name in enumerate(data.free):
+        lo, hi = data.lo[i], data.hi[i]
+        axes.append(np.geomspace(lo, hi, n_log) if data.log_scaled(name) else np.linspace(lo, hi, n_lin))
+    cands = []
+    for values in itertools.product(*axes):
+        g = _gains(data.gains_vector(np.array(values)))
+        cands.append((objective(joint, g, box), g))
+    cands.sort(key=lambda c: c[0])
+    best: tuple[float, Gains] | None = None
+    calls = 0
+    for j, g in cands:
+        if best is not None and ordered:
+            break
+        calls += 1
+        if certify_box(box, g, joint.controller.tau).absolutely_stable and _noise_ok(data, g):
+            if best is None or j < best[0]:
+                best = (j, g)
+    return BruteForce(best[1] if best else None, best[0] if best else math.nan, len(cands), calls,
+                      time.perf_counter() - t0)

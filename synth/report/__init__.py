@@ -1,0 +1,150 @@
+"""The exported report of chosen gains: HTML, Markdown and JSON (``synth report``).
+
+::
+
+    from synth.report import write_report
+    write_report(Path("results/davinci_psm/result.json"), "html", Path("report.html"))
+
+The content is gathered once (:mod:`.content`), figures drawn once (:mod:`.figures`), laid out
+as neutral blocks (:mod:`.document`) and rendered by :mod:`.html` or :mod:`.markdown`; the JSON
+report is :meth:`~synth.report.content.Report.to_json`.  ``solve`` writes all three formats one
+after the other, so the last report and its figures are kept in memory, keyed by the contents
+of the result file and of the problem file it names.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError
+
+FORMATS = ("html", "md", "json")
+
+_CACHE: dict[tuple[Any, ...], tuple[Any, dict[str, list[Any]] | None]] = {}
+
+
+def write_report(result_path: Path, fmt: str, out_path: Path) -> None:
+    """Write the report of ``result_path`` (a result.json) as ``fmt`` to ``out_path``.
+
+    Parameters
+    ----------
+    result_path : Path
+        ``result.json`` written by ``synth solve`` (or a sweep's ``.parquet`` table).
+    fmt : {"html", "md", "json"}
+    out_path : Path
+        The report file; Markdown also writes ``<stem>_figures/*.png`` beside it.
+
+    Raises
+    ------
+    InputError
+        A missing, unreadable or malformed result file, or an unknown format (one sentence).
+    """
+    if fmt not in FORMATS:
+        raise InputError(f"--format: must be one of {', '.join(FORMATS)}, got {fmt!r}")
+    result_path, out_path = Path(result_path), Path(out_path)
+    if out_path.exists() and out_path.is_dir():
+        raise InputError(f"--out {out_path}: is a directory, expected a file name such as report.{fmt}")
+    text, files = render(result_path, fmt, out_path)
+    for path, data in files.items():
+        _write_atomic(path, data)
+    _write_atomic(out_path, text.encode("utf-8"))
+
+
+def render(result_path: Path, fmt: str, out_path: Path | None = None) -> tuple[str, dict[Path, bytes]]:
+    """The report text and any side files (Markdown figures), without writing anything."""
+    from . import document
+
+    if Path(result_path).suffix.lower() == ".parquet":
+        return _render_sweep(Path(result_path), fmt, out_path)
+    if fmt == "json":
+        report = _report(result_path)
+        return json.dumps(report.to_json(), indent=2, allow_nan=False, ensure_ascii=False) + "\n", {}
+    report, figures, extra = _report_with_figures(result_path)
+    blocks = document.build(report, figures, extra)
+    if fmt == "html":
+        from .html import render as render_html
+
+        return render_html(blocks, report.title), {}
+    from .markdown import render as render_md
+
+    return render_md(blocks, out_path or Path(result_path).with_name("report.md"))
+
+
+def _render_sweep(path: Path, fmt: str, out_path: Path | None) -> tuple[str, dict[Path, bytes]]:
+    """A sweep table's report (:mod:`.sweep`)."""
+    from .sweep import blocks
+
+    if not path.is_file():
+        raise InputError(f"{path}: no such sweep table (run synth sweep first)")
+    body, data = blocks(path)
+    if fmt == "json":
+        return json.dumps(data, indent=2, allow_nan=False, ensure_ascii=False, default=str) + "\n", {}
+    if fmt == "html":
+        from .html import render as render_html
+
+        return render_html(body, f"synth sweep report — {path.stem}"), {}
+    from .markdown import render as render_md
+
+    return render_md(body, out_path or path.with_name("report.md"))
+
+
+def _key(path: Path) -> tuple[Any, ...]:
+    """What the report depends on: the result file and the problem file it resolves to."""
+    from .content import find_problem_file, read_result
+
+    def stamp(p: Path | None) -> tuple[Any, ...]:
+        if p is None:
+            return (None,)
+        return (str(p.resolve()), hashlib.sha256(p.read_bytes()).hexdigest())
+
+    problem, _ = find_problem_file(read_result(path), path)
+    return (*stamp(path), *stamp(problem), os.getcwd())
+
+
+def _report(result_path: Path) -> Any:
+    from .content import build
+
+    key = _key(Path(result_path))
+    hit = _CACHE.get(key)
+    if hit is not None:
+        return hit[0]
+    report = build(Path(result_path))
+    _CACHE.clear()
+    _CACHE[key] = (report, None)
+    return report
+
+
+def _report_with_figures(result_path: Path) -> tuple[Any, dict[str, list[Any]], list[Any]]:
+    from . import figures as F
+
+    report = _report(result_path)
+    key = _key(Path(result_path))
+    figs = _CACHE[key][1] if key in _CACHE else None
+    if figs is None:
+        figs = {j.name: F.render(j) for j in report.joints}
+        _CACHE[key] = (report, figs)
+    extra = []
+    for p in report.extra_figures:
+        try:
+            extra.append(F.external(p))
+        except OSError as exc:
+            report.notes.append(f"linked figure {p} cannot be read ({exc.strerror})")
+    return report, figs, extra
+
+
+def _write_atomic(path: Path, data: bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise

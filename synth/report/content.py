@@ -1,0 +1,563 @@
+"""Everything a report shows, gathered once for all three formats.
+
+:func:`build` reads ``result.json`` (written by ``solve``), finds and loads the problem file it
+names, and evaluates for each joint
+
+* the gains beside the baselines (``joints[].baselines``), in SI and in display units;
+* the certificate (kind, min η, worst frequency, binding condition, margins);
+* the transparency per environment: the error of ``z_t/z_e`` over the objective band,
+
+  .. math::
+
+      e_{dB}(\\omega) = 20 \\log_{10} |z_t/z_e|, \\qquad e_{deg}(\\omega) = \\angle (z_t/z_e);
+
+* the curves the figures draw (Bode of ``z_t`` against ``z_e``, η(ω) and Re z11, Re z22);
+* the discrete estimators of the loop (:mod:`synth.discrete`) and the firmware pseudocode;
+* the time-domain experiments, when :mod:`synth.simulate` is available.
+
+Nothing here formats text for a particular output; :mod:`.html` and :mod:`.markdown` do that,
+and :meth:`Report.to_json` is the JSON report.  Missing pieces (no problem file, no simulator)
+become ``notes`` rather than failures.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from ..problem import GAIN_NAMES
+
+DEFAULT_RATE_HZ = 1000.0
+"""Loop rate assumed for the discrete block when the problem gives no ``controller.rate_hz``."""
+
+DESIGN_LABELS = {"chosen": "chosen", "paper_rules": "paper rules (14)", "no_feedforward": "no feed-forward"}
+PAPER_SCENARIOS = ("rubber-band", "free-space")
+
+
+@dataclass
+class JointReport:
+    """One joint's report content (JSON-ready ``data`` plus numpy ``curves`` for the figures)."""
+
+    name: str
+    data: dict[str, Any]
+    curves: dict[str, Any] = field(default_factory=dict)
+    traces: dict[str, Any] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+
+
+@dataclass
+class Report:
+    """The whole report: problem-level facts, joints, reproducibility footer and notes."""
+
+    title: str
+    summary: dict[str, Any]
+    joints: list[JointReport]
+    reproducibility: dict[str, Any]
+    notes: list[str] = field(default_factory=list)
+    extra_figures: list[Path] = field(default_factory=list)
+
+    def to_json(self) -> dict[str, Any]:
+        """The JSON report (``joints[].discrete`` as DESIGN.md §4 pins it)."""
+        return _clean({
+            "report": "synth", "schema": 1, "title": self.title, **self.summary,
+            "joints": [{**j.data, "notes": j.notes} for j in self.joints],
+            "reproducibility": self.reproducibility, "notes": self.notes,
+            "figures": [str(p) for p in self.extra_figures],
+        })
+
+
+# --------------------------------------------------------------------------------------------
+# reading result.json
+
+
+def read_result(path: Path) -> dict[str, Any]:
+    """Load and sanity-check ``result.json``; every defect is one :class:`InputError` sentence."""
+    path = Path(path)
+    if not path.exists():
+        raise InputError(f"{path}: no such result file (run synth solve first)")
+    if path.is_dir():
+        raise InputError(f"{path}: is a directory, expected the result.json written by synth solve")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a text file (expected the JSON written by synth solve)") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot be read ({exc.strerror})") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{path}: not valid JSON at line {exc.lineno} column {exc.colno} ({exc.msg})") from None
+    if not isinstance(data, dict):
+        raise InputError(f"{path}: must be a JSON object with problem, method and joints, got a {type(data).__name__}")
+    joints = data.get("joints")
+    if not isinstance(joints, list) or not joints:
+        raise InputError(f"{path}: joints: must be a non-empty list of joint results, got {_short(joints)}")
+    for i, j in enumerate(joints):
+        where = f"{path}: joints.{i}"
+        if not isinstance(j, dict):
+            raise InputError(f"{where}: must be an object, got {_short(j)}")
+        if not isinstance(j.get("name"), str):
+            raise InputError(f"{where}.name: must be a string, got {_short(j.get('name'))}")
+        g = j.get("gains")
+        if g is not None:
+            if not isinstance(g, dict):
+                raise InputError(f"{where}.gains: must be an object of the seven gains or null, got {_short(g)}")
+            for k, v in g.items():
+                if k in GAIN_NAMES and not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)):
+                    raise InputError(f"{where}.gains.{k}: must be a finite number, got {_short(v)}")
+            if not (isinstance(g.get("w0"), (int, float)) and g["w0"] > 0):
+                raise InputError(f"{where}.gains.w0: must be > 0 rad/s, got {_short(g.get('w0'))}")
+        for key in ("verification", "baselines", "plant"):
+            if j.get(key) is not None and not isinstance(j[key], dict):
+                raise InputError(f"{where}.{key}: must be an object, got {_short(j[key])}")
+    return data
+
+
+def find_problem_file(result: dict[str, Any], result_path: Path) -> tuple[Path | None, list[str]]:
+    """Where the problem file named in ``result.json`` is now.
+
+    ``problem_file`` is relative to the working directory at solve time: it is tried relative to
+    the current directory, then to each parent of the result file's folder; a candidate whose
+    SHA-256 matches ``problem_sha256`` wins.
+    """
+    name = result.get("problem_file")
+    if not isinstance(name, str) or not name:
+        return None, ["result.json names no problem_file, so curves, transparency and experiments are not shown"]
+    p = Path(name)
+    bases = [Path.cwd(), *Path(result_path).resolve().parent.parents] if not p.is_absolute() else [Path("/")]
+    seen: list[Path] = []
+    for base in bases:
+        c = (base / p).resolve()
+        if c.is_file() and c not in seen:
+            seen.append(c)
+    if not seen:
+        return None, [f"the problem file {name} named in result.json was not found (tried the current directory "
+                      "and the parents of the result folder); the curves, transparency and experiments need it"]
+    want = result.get("problem_sha256")
+    for c in seen:
+        if want and _sha256(c) == want:
+            return c, []
+    if want:
+        return seen[0], [f"{seen[0]} differs from the problem file solved (SHA-256 {_sha256(seen[0])[:12]}… "
+                         f"instead of {str(want)[:12]}…): curves are computed from the file as it is now"]
+    return seen[0], []
+
+
+def _overrides(command: Any) -> list[str]:
+    """The ``--set PATH=VALUE`` arguments of the recorded command line."""
+    out: list[str] = []
+    if not isinstance(command, list):
+        return out
+    args = [str(a) for a in command]
+    for i, a in enumerate(args):
+        if a == "--set" and i + 1 < len(args):
+            out.append(args[i + 1])
+        elif a.startswith("--set="):
+            out.append(a[len("--set="):])
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# building
+
+
+def build(result_path: Path, with_traces: bool = True) -> Report:
+    """Gather the report of ``result_path`` (a result.json).
+
+    Parameters
+    ----------
+    result_path : Path
+    with_traces : bool
+        Run the time-domain experiments (the slow part; the JSON report skips them).
+    """
+    result_path = Path(result_path)
+    result = read_result(result_path)
+    notes: list[str] = []
+    problem = None
+    path, more = find_problem_file(result, result_path)
+    notes += more
+    if path is not None:
+        from ..problem import load_problem
+
+        try:
+            problem = load_problem(path, _overrides(result.get("command")))
+        except InputError as exc:
+            notes.append(f"the problem file {path} no longer loads ({exc}); curves are not shown")
+            problem = None
+    by_name = {j.name: j for j in (problem.joints or [])} if problem is not None else {}
+    joints = []
+    for jr in result["joints"]:
+        joint = by_name.get(jr["name"])
+        if problem is not None and joint is None:
+            notes.append(f"joint {jr['name']} is not in {path}; its curves are not shown")
+        joints.append(_joint_report(jr, joint, problem, with_traces))
+    verified = all(j.data["verified"] for j in joints)
+    summary = {
+        "problem": result.get("problem"), "method": result.get("method"),
+        "status": "verified" if verified else "no_design", "verified": verified,
+        "description": getattr(problem, "description", None),
+        "n_joints": len(joints),
+    }
+    repro = _reproducibility(result, path)
+    extra = _linked_figures(result, result_path)
+    title = f"synth report — {result.get('problem', result_path.parent.name)}"
+    return Report(title, summary, joints, repro, notes, extra)
+
+
+def _joint_report(jr: dict[str, Any], joint: Any, problem: Any, with_traces: bool) -> JointReport:
+    from ..model import Gains
+
+    gains = jr.get("gains")
+    verification = jr.get("verification") or {}
+    verified = gains is not None and bool(verification.get("absolutely_stable", gains is not None))
+    plant = _plant(jr.get("plant"), joint)
+    notes: list[str] = []
+    designs = _designs(jr, plant)
+    data: dict[str, Any] = {
+        "name": jr["name"], "verified": verified, "status": jr.get("status"),
+        "reason": jr.get("reason") if not verified else None,
+        "plant": plant, "gains": gains if verified else None,
+        "gains_display": display_gains(gains, plant) if verified and gains else None,
+        "objective": jr.get("objective"), "metric": jr.get("metric"),
+        "inertia_cancellation": jr.get("inertia_cancellation"),
+        "designs": designs, "rules": jr.get("rules") or {},
+        "certificate": _certificate(verification, plant), "simulation_metrics": verification.get("simulation"),
+        "transparency": None, "band_hz": None, "environments": None, "discrete": None,
+    }
+    if not verified and gains is not None:
+        notes.append("result.json gives gains but they are not certified; they are not shown as a design")
+    rate = joint.controller.rate_hz if joint is not None else None
+    data["loop"] = {"rate_hz": rate, "delay_s": joint.controller.delay_s if joint is not None else None,
+                    "tau_s": joint.controller.tau if joint is not None else None}
+    out = JointReport(jr["name"], data, notes=notes)
+    if verified:
+        g = Gains.from_dict(gains)
+        try:
+            data["discrete"] = discrete_block(g, rate, joint)
+        except ValueError as exc:
+            notes.append(f"no discrete implementation: {exc}")
+    if joint is None:
+        return out
+    data["band_hz"] = list(joint.objective.band_hz)
+    data["environments"] = [_env_dict(e, i) for i, e in enumerate(joint.environments)]
+    all_gains = {d["key"]: Gains.from_dict(d["gains"]) for d in designs if d["gains"] is not None}
+    if all_gains:
+        data["transparency"] = _transparency(joint, all_gains)
+        out.curves = _curves(joint, all_gains, data["certificate"])
+    if verified and with_traces:
+        out.traces, more = _traces(problem, joint, Gains.from_dict(gains))
+        notes += more
+        data["experiments"] = trace_metrics(out.traces)
+    return out
+
+
+def _plant(raw: Any, joint: Any) -> dict[str, Any]:
+    """Nominal masses and dampings (and ranges as given), from the problem or from result.json."""
+    if joint is not None:
+        m_m, b_m, m_s, b_s = joint.robot.nominal()
+        given = joint.robot.model_dump(include={"master", "slave"})
+    else:
+        given = raw or {}
+
+        def mid(v: Any) -> float:
+            return 0.5 * (v[0] + v[1]) if isinstance(v, list) else float(v) if isinstance(v, (int, float)) else math.nan
+
+        m_m, b_m = mid(given.get("master", {}).get("mass")), mid(given.get("master", {}).get("damping"))
+        m_s, b_s = mid(given.get("slave", {}).get("mass")), mid(given.get("slave", {}).get("damping"))
+    return {"m_m": m_m, "b_m": b_m, "m_s": m_s, "b_s": b_s, "robust": any(
+        isinstance(given.get(a, {}).get(q), list) for a in ("master", "slave") for q in ("mass", "damping")),
+        "given": given}
+
+
+def display_gains(g: dict[str, float], plant: dict[str, Any]) -> dict[str, Any]:
+    """Gains in the units people use: k in N/cm, w0 in Hz, inertia feed-forward in % of the arm."""
+    m_s, m_m = plant.get("m_s"), plant.get("m_m")
+    return {"k_N_per_cm": g["k"] / 100.0, "w0_hz": g["w0"] / (2 * math.pi),
+            "m_s_ff_percent_m_s": 100 * g["m_s_ff"] / m_s if m_s else None,
+            "m_m_ff_percent_m_m": 100 * g.get("m_m_ff", 0.0) / m_m if m_m else None,
+            "b_m_ff_N_s_per_m": g.get("b_m_ff", 0.0), "b_s_ff_N_s_per_m": g.get("b_s_ff", 0.0),
+            "b_c_N_s_per_m": g.get("b_c", 0.0)}
+
+
+def _designs(jr: dict[str, Any], plant: dict[str, Any]) -> list[dict[str, Any]]:
+    """The chosen design (when verified) and the baselines, one row each."""
+    out = []
+    v = jr.get("verification") or {}
+    if jr.get("gains") is not None and v.get("absolutely_stable", True):
+        out.append({"key": "chosen", "label": DESIGN_LABELS["chosen"], "gains": jr["gains"],
+                    "display": display_gains(jr["gains"], plant), "objective": jr.get("objective"),
+                    "absolutely_stable": v.get("absolutely_stable"), "min_eta": v.get("min_eta"),
+                    "certificate": v.get("certificate"), "message": v.get("message")})
+    for key, b in (jr.get("baselines") or {}).items():
+        if not isinstance(b, dict) or not isinstance(b.get("gains"), dict):
+            continue
+        out.append({"key": key, "label": DESIGN_LABELS.get(key, key.replace("_", " ")), "gains": b["gains"],
+                    "display": display_gains(b["gains"], plant), "objective": b.get("objective"),
+                    "absolutely_stable": b.get("absolutely_stable"), "min_eta": b.get("min_eta"),
+                    "certificate": b.get("certificate"), "message": b.get("message")})
+    return out
+
+
+def _certificate(v: dict[str, Any], plant: dict[str, Any]) -> dict[str, Any] | None:
+    """Kind, min η, worst frequency, binding condition and the margin of each condition."""
+    if not v:
+        return None
+    w = v.get("worst_frequency_rad_s")
+    conds = []
+    for c in v.get("conditions") or []:
+        if not isinstance(c, dict):
+            continue
+        val = c.get("value")
+        name = c.get("name")
+        margin = None
+        if isinstance(val, (int, float)):
+            if name == "3c":
+                margin = val - 1.0
+            elif name in ("3a", "3b"):
+                margin = val
+        f = c.get("frequency_rad_s")
+        conds.append({"name": name, "holds": c.get("holds"), "value": val, "margin": margin,
+                      "frequency_rad_s": f, "frequency_hz": f / (2 * math.pi) if isinstance(f, (int, float)) else None})
+    return {"kind": v.get("certificate"), "absolutely_stable": v.get("absolutely_stable"),
+            "min_eta": v.get("min_eta"), "eta_margin": (v["min_eta"] - 1.0) if isinstance(v.get("min_eta"), (int, float)) else None,
+            "worst_frequency_rad_s": w, "worst_frequency_hz": w / (2 * math.pi) if isinstance(w, (int, float)) else None,
+            "binding": v.get("binding"), "message": v.get("message"), "dc_margin": v.get("dc_margin"),
+            "corner": v.get("corner"), "conditions": conds, "witness": v.get("witness")}
+
+
+def _env_dict(e: Any, i: int) -> dict[str, Any]:
+    name = e.name or f"environment {i + 1}"
+    return {"name": name, "stiffness": e.stiffness, "damping": e.damping, "mass": e.mass}
+
+
+def _transparency(joint: Any, designs: dict[str, Any]) -> list[dict[str, Any]]:
+    """Per environment and design: RMS and largest |error| of ``z_t/z_e`` over the band (nominal plant)."""
+    from ..model import nominal_plant
+    from ..objective import errors_db_deg
+
+    plant = nominal_plant(joint)
+    rows = []
+    per = {k: errors_db_deg(joint, g, plant) for k, g in designs.items()}
+    for i, e in enumerate(joint.environments):
+        row: dict[str, Any] = {"environment": _env_dict(e, i)["name"], "designs": {}}
+        for k, (db, deg) in per.items():
+            row["designs"][k] = {"rms_db": float(np.sqrt(np.mean(db[:, i] ** 2))),
+                                 "max_abs_db": float(np.max(np.abs(db[:, i]))),
+                                 "rms_deg": float(np.sqrt(np.mean(deg[:, i] ** 2))),
+                                 "max_abs_deg": float(np.max(np.abs(deg[:, i])))}
+        rows.append(row)
+    return rows
+
+
+def _curves(joint: Any, designs: dict[str, Any], cert: dict[str, Any] | None) -> dict[str, Any]:
+    """Frequency responses for the figures (nominal plant), frequency first."""
+    from ..certify import margins
+    from ..model import environment_impedance, nominal_plant, two_port
+
+    lo, hi = joint.objective.band_hz
+    f = np.logspace(math.log10(lo) - 1, math.log10(hi) + 1, 400)
+    s = 2j * np.pi * f
+    z_e = environment_impedance(s, joint.environments)
+    z_t = {k: two_port(joint, g).z_t(s, z_e) for k, g in designs.items()}
+    rate = joint.controller.rate_hz
+    w_star = (cert or {}).get("worst_frequency_rad_s") or 0.0
+    f_lo = min(lo / 10, w_star / (2 * np.pi) / 3) if w_star > 0 else lo / 10
+    if rate:
+        f_hi = rate / 2
+    else:
+        w0_max = max(g.w0 for g in designs.values())
+        f_hi = max(100 * hi, 30 * w0_max / (2 * np.pi), 3 * w_star / (2 * np.pi))
+    fm = np.logspace(math.log10(f_lo), math.log10(f_hi), 1500)
+    corner = (cert or {}).get("corner")
+    plant = None
+    if isinstance(corner, dict) and set(corner) == {"m_m", "b_m", "m_s", "b_s"}:
+        from ..model import Plant
+
+        plant = Plant(**{k: float(v) for k, v in corner.items()})
+    marg = {}
+    for k, g in designs.items():
+        r11, r22, m = margins(two_port(joint, g, plant), 2 * np.pi * fm)
+        marg[k] = {"re_z11": r11, "re_z22": r22, "eta_minus_1": m}
+    envs = [_env_dict(e, i)["name"] for i, e in enumerate(joint.environments)]
+    return {"f_hz": f, "z_e": z_e, "z_t": z_t, "envs": envs, "band_hz": (lo, hi),
+            "f_margin_hz": fm, "margins": marg, "margin_plant": corner if plant is not None else None,
+            "rate_hz": rate, "robust": joint.robot.is_robust()}
+
+
+def _traces(problem: Any, joint: Any, gains: Any) -> tuple[dict[str, Any], list[str]]:
+    """The paper's two experiments from :mod:`synth.simulate`; failures become notes.
+
+    Returns ``{scenario: {"compensated": Trace, "uncompensated": Trace}}`` from
+    ``experiment_traces`` when the simulator has it, else ``{scenario: Trace}`` from
+    ``simulate()`` for each scenario of the joint (or the paper's two).
+    """
+    import importlib
+
+    try:  # ``synth.simulate`` is also the name of a function of the package: import the module
+        sim = importlib.import_module("synth.simulate")
+    except Exception as exc:  # the module is optional for the report
+        return {}, [f"time-domain experiments not shown: synth.simulate is not available ({type(exc).__name__}: {exc})"]
+    notes: list[str] = []
+    if hasattr(sim, "experiment_traces"):
+        try:
+            got = sim.experiment_traces(problem, joint, gains)
+            if isinstance(got, dict) and got:
+                return dict(got), []
+        except Exception as exc:
+            notes.append(f"experiment_traces failed ({type(exc).__name__}: {exc}); using simulate()")
+    names = [sc.name for sc in (joint.scenarios or [])] or list(PAPER_SCENARIOS)
+    traces: dict[str, Any] = {}
+    for name in names:
+        try:
+            try:
+                traces[name] = sim.simulate(problem, gains, scenario=name, joint=joint.name)
+            except TypeError:
+                if len(problem.joints or []) > 1:
+                    raise
+                traces[name] = sim.simulate(problem, gains, scenario=name)
+        except Exception as exc:
+            notes.append(f"scenario {name} not simulated ({type(exc).__name__}: {exc})")
+    return traces, notes
+
+
+def trace_metrics(traces: dict[str, Any]) -> dict[str, dict[str, dict[str, Any]]]:
+    """``{scenario: {variant: metrics}}`` of the traces (variant ``run`` for a single trace)."""
+    out: dict[str, dict[str, dict[str, Any]]] = {}
+    for name, tr in traces.items():
+        runs = tr if isinstance(tr, dict) else {"run": tr}
+        out[name] = {k: dict(getattr(v, "metrics", {}) or {}) for k, v in runs.items()}
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# discrete implementation
+
+
+def discrete_block(gains: Any, rate_hz: float | None, joint: Any = None) -> dict[str, Any]:
+    """The ``discrete`` block of the JSON report for a loop at ``rate_hz`` (1 kHz if None).
+
+    Coefficients are in powers of ``z⁻¹`` (scipy.signal convention); the velocity estimator maps
+    position samples to ``s·F1``, the acceleration estimator to ``s²·F2``.  The relative error
+    of each against its continuous filter is given at 1 Hz and 10 Hz.
+    """
+    from ..discrete import acceleration_filter, velocity_filter
+    from .firmware import pseudocode
+
+    assumed = rate_hz is None
+    rate = float(rate_hz or DEFAULT_RATE_HZ)
+    vf, af = velocity_filter(gains.w0, rate), acceleration_filter(gains.w0, rate)
+    check = {}
+    for f in (1.0, 10.0):
+        if 2 * math.pi * f >= math.pi * rate:
+            continue
+        s = 2j * math.pi * f
+        f1 = 1 / (1 + s / gains.w0)
+        ev = abs(vf.response(np.array([2 * math.pi * f]))[0] / (s * f1) - 1)
+        ea = abs(af.response(np.array([2 * math.pi * f]))[0] / (s * s * f1 * f1) - 1)
+        check[f"{f:g}_hz"] = {"velocity_rel_error": float(ev), "acceleration_rel_error": float(ea)}
+    comp = _compensation(joint)
+    return {
+        "rate_hz": rate, "rate_assumed": assumed, "period_s": 1.0 / rate,
+        "note": (f"the problem gives no controller.rate_hz; coefficients are for a {rate:g} Hz loop" if assumed
+                 else f"coefficients for the problem's {rate:g} Hz loop"),
+        "velocity_filter": vf.to_json(), "acceleration_filter": af.to_json(),
+        "response_check": check,
+        "gains": {"k_N_per_m": gains.k, "b_c_N_s_per_m": gains.b_c, "m_m_ff_kg": gains.m_m_ff,
+                  "b_m_ff_N_s_per_m": gains.b_m_ff, "m_s_ff_kg": gains.m_s_ff, "b_s_ff_N_s_per_m": gains.b_s_ff,
+                  "w0_rad_s": gains.w0},
+        "units": "positions in m, velocity estimates in m/s, acceleration estimates in m/s², forces in N",
+        "compensation": comp,
+        "pseudocode": pseudocode(gains, vf, af, rate, comp),
+    }
+
+
+def _compensation(joint: Any) -> dict[str, Any]:
+    """Friction and gravity compensation the problem states (added to each arm's command)."""
+    if joint is None:
+        return {"known": False}
+    fc = joint.controller.friction_compensation
+    arms = {}
+    for side in ("master", "slave"):
+        a = getattr(joint.robot, side)
+        arms[side] = {"coulomb_N": a.coulomb, "dahl_stiffness_N_per_m": a.dahl_stiffness, "gravity_N": a.gravity,
+                      "encoder_resolution_m": a.encoder_resolution}
+    return {"known": True, "friction_model": fc.model if fc else None, "friction_level": fc.level if fc else None,
+            **arms}
+
+
+# --------------------------------------------------------------------------------------------
+# reproducibility
+
+
+def _reproducibility(result: dict[str, Any], found: Path | None) -> dict[str, Any]:
+    from importlib import metadata
+
+    report_versions = {}
+    for pkg in ("synth", "numpy", "scipy", "matplotlib"):
+        try:
+            report_versions[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            report_versions[pkg] = "not installed"
+    cmd = result.get("command")
+    return {
+        "problem_file": result.get("problem_file"), "problem_file_found": str(found) if found else None,
+        "problem_sha256": result.get("problem_sha256"),
+        "problem_sha256_now": _sha256(found) if found else None,
+        "command": cmd, "command_line": " ".join(_quote(str(a)) for a in cmd) if isinstance(cmd, list) else None,
+        "solve_versions": result.get("versions") or {}, "report_versions": report_versions,
+        "generated_utc": _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat(),
+    }
+
+
+def _linked_figures(result: dict[str, Any], result_path: Path) -> list[Path]:
+    """PNG figures a result links to (``figures`` or ``sweep.figures``), relative to its folder."""
+    items: list[Any] = []
+    for src in (result.get("figures"), (result.get("sweep") or {}).get("figures") if isinstance(result.get("sweep"), dict) else None):
+        if isinstance(src, list):
+            items += src
+    out = []
+    for it in items:
+        if isinstance(it, str):
+            p = Path(it) if Path(it).is_absolute() else Path(result_path).parent / it
+            if p.is_file() and p.suffix.lower() == ".png":
+                out.append(p)
+    return out
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def _quote(a: str) -> str:
+    return a if a and all(c.isalnum() or c in "-_./=:,+@%" for c in a) else "'" + a.replace("'", "'\\''") + "'"
+
+
+def _short(v: Any) -> str:
+    t = json.dumps(v) if not isinstance(v, str) else repr(v)
+    return t if len(t) <= 40 else t[:37] + "..."
+
+
+def _clean(x: Any) -> Any:
+    """JSON-safe: numpy scalars to floats, non-finite floats to None."""
+    if isinstance(x, dict):
+        return {str(k): _clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_clean(v) for v in x]
+    if isinstance(x, (np.floating, float)):
+        return float(x) if math.isfinite(x) else None
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, (np.bool_,)):
+        return bool(x)
+    if isinstance(x, os.PathLike):
+        return str(x)
+    return x

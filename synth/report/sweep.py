@@ -1,0 +1,144 @@
+"""The report of a sweep table (``synth report results/<sweep>/<sweep>.parquet``).
+
+One row of the Parquet file is one point and joint: the swept inputs (dotted columns), the seven
+gains, ``objective``, ``inertia_cancellation``, ``absolutely_stable``, ``status``.  The report
+counts the statuses, gives per joint the spread of the verified designs and the point that
+cancels most inertia, embeds the summary plots of :func:`synth.sweep.summary_figures` and lists
+the rows.  The same blocks as a result report, so HTML and Markdown render it alike.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError
+from .document import Block, num
+
+MAX_ROWS = 200
+"""Rows listed in the table of points (the Parquet file holds them all)."""
+
+
+def read_table(path: Path) -> Any:
+    """The sweep table; a file pandas cannot read is one :class:`InputError` sentence."""
+    import pandas as pd
+
+    try:
+        df = pd.read_parquet(path)
+    except Exception as exc:  # pyarrow raises several types for a damaged file
+        raise InputError(f"{path}: not a readable Parquet sweep table ({type(exc).__name__})") from None
+    missing = [c for c in ("status", "objective") if c not in df.columns]
+    if missing:
+        raise InputError(f"{path}: not a sweep table written by synth sweep (no column {missing[0]!r})")
+    return df
+
+
+def inputs_of(df: Any) -> list[str]:
+    """The swept columns: dotted names that are not simulation metrics."""
+    return [c for c in df.columns if "." in c and not c.startswith("sim.")]
+
+
+def summary(df: Any, path: Path) -> dict[str, Any]:
+    """Counts by status and, per joint, the spread of the verified designs (JSON-ready)."""
+    ok = df["absolutely_stable"].fillna(False).astype(bool) if "absolutely_stable" in df else df["status"] == "optimal"
+    inputs = inputs_of(df)
+    joints: dict[str, Any] = {}
+    for name, sub in (df.groupby("joint", sort=False) if "joint" in df else [("joint", df)]):
+        good = sub[ok.loc[sub.index]]
+        info: dict[str, Any] = {"rows": int(len(sub)), "verified": int(len(good))}
+        for col in ("inertia_cancellation", "objective"):
+            if col in good and len(good):
+                v = good[col].astype(float)
+                info[col] = {"min": float(v.min()), "median": float(v.median()), "max": float(v.max())}
+        if "inertia_cancellation" in good and len(good) and good["inertia_cancellation"].notna().any():
+            best = good.loc[good["inertia_cancellation"].astype(float).idxmax()]
+            info["best_inertia_cancellation_at"] = {c: _plain(best[c]) for c in inputs}
+        joints[str(name)] = info
+    return {"sweep": path.stem, "file": str(path), "rows": int(len(df)), "inputs": inputs,
+            "by_status": {str(k): int(v) for k, v in df["status"].value_counts().items()}, "joints": joints}
+
+
+def rows(df: Any) -> tuple[list[str], list[list[str]]]:
+    """The table of points: inputs, joint, status and the chosen gains in display units."""
+    inputs = inputs_of(df)
+    header = [*inputs, *(["joint"] if "joint" in df else []), "status", "k (N/cm)", "w0 (Hz)", "m_s_ff (kg)",
+              "m_s_ff/m_s (%)", "J", "why no design"]
+    out = []
+    for _, r in df.head(MAX_ROWS).iterrows():
+        good = bool(r.get("absolutely_stable")) if r.get("absolutely_stable") is not None else False
+        g = (lambda c, f=1.0: num(_plain(r.get(c)) * f if good and _plain(r.get(c)) is not None else None, 4))
+        out.append([*(str(_plain(r[c])) for c in inputs), *([str(r["joint"])] if "joint" in df else []),
+                    str(r["status"]), g("k", 0.01), g("w0", 1 / (2 * math.pi)), g("m_s_ff"),
+                    g("inertia_cancellation", 100.0), g("objective"),
+                    "" if good else str(_plain(r.get("error")) or "")])
+    return header, out
+
+
+def blocks(path: Path) -> tuple[list[Block], dict[str, Any]]:
+    """The report blocks of a sweep table and its JSON form."""
+    from importlib import import_module
+
+    from .figures import Figure
+
+    df = read_table(path)
+    info = summary(df, path)
+    out: list[Block] = [("h", 1, f"synth sweep report — {path.stem}", "top")]
+    n_ok = sum(j["verified"] for j in info["joints"].values())
+    kind = "ok" if n_ok == info["rows"] else ("bad" if n_ok == 0 else "note")
+    out.append(("alert", kind, f"{n_ok} of {info['rows']} rows have a verified design; statuses: "
+                + ", ".join(f"{k} {v}" for k, v in info["by_status"].items()) + "."))
+    out.append(("kv", [("file", str(path)), ("swept", ", ".join(info["inputs"]) or "—"), ("rows", str(info["rows"]))]))
+    jrows = []
+    for name, j in info["joints"].items():
+        ic, ob = j.get("inertia_cancellation"), j.get("objective")
+        best = j.get("best_inertia_cancellation_at") or {}
+        jrows.append([name, str(j["rows"]), str(j["verified"]),
+                      " / ".join(num(100 * ic[k], 3) for k in ("min", "median", "max")) if ic else "—",
+                      " / ".join(num(ob[k], 3) for k in ("min", "median", "max")) if ob else "—",
+                      ", ".join(f"{k} = {v}" for k, v in best.items()) or "—"])
+    out.append(("table", ["joint", "rows", "verified", "m_s_ff/m_s % min / median / max", "J min / median / max",
+                          "most inertia cancelled at"], jrows, "Over the verified designs only."))
+    notes: list[str] = []
+    try:
+        sweep = import_module("synth.sweep")
+        with tempfile.TemporaryDirectory() as tmp:
+            for p in sweep.summary_figures(df, tmp, name=path.stem):
+                p = Path(p)
+                out.append(("figure", Figure(f"sweep-{p.stem}", p.stem.replace("_", " "),
+                                             f"Summary plot of the sweep ({p.name}).", p.read_bytes())))
+    except Exception as exc:  # the plots are a bonus; the table stands alone
+        notes.append(f"sweep summary plots not drawn ({type(exc).__name__}: {exc})")
+    header, table = rows(df)
+    out.append(("h", 2, "Points", "points"))
+    cap = "Gains of the verified designs (— where there is none)."
+    if len(df) > MAX_ROWS:
+        cap += f" The first {MAX_ROWS} of {len(df)} rows; all are in the Parquet file."
+    out.append(("table", header, table, cap))
+    out += [("alert", "note", n) for n in notes]
+    data = {"report": "synth-sweep", "schema": 1, **info, "notes": notes,
+            "points": [{k: _plain(v) for k, v in r.items()} for r in df.head(MAX_ROWS).to_dict("records")]}
+    return out, data
+
+
+def _plain(v: Any) -> Any:
+    """A JSON-ready scalar: None for missing and non-finite values, str for timestamps."""
+    import numpy as np
+
+    try:
+        import pandas as pd
+
+        if v is pd.NA or v is pd.NaT:
+            return None
+    except ImportError:  # pragma: no cover
+        pass
+    if isinstance(v, (np.bool_, bool)):
+        return bool(v)
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        return float(v) if math.isfinite(v) else None
+    if isinstance(v, (int, str)) or v is None:
+        return v
+    return str(v)

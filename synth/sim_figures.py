@@ -1,0 +1,89 @@
+"""PNG figures of simulated runs (matplotlib, Agg backend); SI inside, display units on the axes.
+
+* :func:`experiment_figure` — a scenario with and without compensation: against an environment
+  the force–displacement curves of the hand and of the environment (the paper's Fig. 4); in
+  free space the forces on master and slave over time (the paper's Fig. 5).
+* :func:`trace_figure` — one run: positions and forces over time.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .simulate import Trace
+
+_STYLE = {"compensated": ("tab:blue", "-"), "uncompensated": ("tab:red", "--")}
+
+
+def _plt():  # type: ignore[no-untyped-def]
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def experiment_figure(name: str, pair: dict[str, "Trace"], path: str | Path) -> Path:
+    """Fig. 4 / Fig. 5 style comparison of ``pair = {"compensated": Trace, "uncompensated": Trace}``.
+
+    Returns the PNG path.
+    """
+    plt = _plt()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    first = next(iter(pair.values()))
+    free = first.scenario.environment is None
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    for kind, tr in pair.items():
+        if kind not in _STYLE:
+            continue
+        color, ls = _STYLE[kind]
+        if free:
+            axes[0].plot(tr.t, tr.f_cm, color=color, ls=ls, lw=1, label=f"{kind}")
+            axes[1].plot(tr.t, tr.f_cs, color=color, ls=ls, lw=1, label=f"{kind}")
+        else:
+            axes[0].plot(tr.x_m * 100, tr.f_h, color=color, ls=ls, lw=1, label=f"hand, {kind}")
+            axes[1].plot(tr.x_s * 100, tr.f_e, color=color, ls=ls, lw=1, label=f"environment, {kind}")
+    if free:
+        axes[0].set(title="controller force on the master", xlabel="time (s)", ylabel="force (N)")
+        axes[1].set(title="controller force on the slave", xlabel="time (s)", ylabel="force (N)")
+    else:
+        axes[0].set(title="hand: f_h against x_m", xlabel="master position (cm)", ylabel="force (N)")
+        axes[1].set(title="environment: f_e against x_s", xlabel="slave position (cm)", ylabel="force (N)")
+        lo = min(min(float(tr.f_h.min()), float(tr.f_e.min())) for tr in pair.values())
+        hi = max(max(float(tr.f_h.max()), float(tr.f_e.max())) for tr in pair.values())
+        if hi > lo:
+            for ax in axes:
+                ax.set_ylim(lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo))
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(f"{name} ({first.joint})")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def trace_figure(trace: "Trace", path: str | Path, title: str | None = None) -> Path:
+    """Positions (cm) and forces (N) of one run over time; returns the PNG path."""
+    plt = _plt()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig, (ax0, ax1) = plt.subplots(2, 1, figsize=(9, 6), sharex=True, constrained_layout=True)
+    ax0.plot(trace.t, trace.x_d * 100, color="0.6", lw=1, label="intended x_d")
+    ax0.plot(trace.t, trace.x_m * 100, color="tab:blue", lw=1, label="master x_m")
+    ax0.plot(trace.t, trace.x_s * 100, color="tab:orange", lw=1, ls="--", label="slave x_s")
+    ax0.set(ylabel="position (cm)")
+    ax1.plot(trace.t, trace.f_h, color="tab:blue", lw=1, label="hand f_h")
+    ax1.plot(trace.t, trace.f_e, color="tab:orange", lw=1, ls="--", label="environment f_e")
+    ax1.set(xlabel="time (s)", ylabel="force (N)")
+    for ax in (ax0, ax1):
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, loc="upper right")
+    fig.suptitle(title or f"{trace.scenario.name} ({trace.joint})")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -1,0 +1,276 @@
+"""The fixed-step integrator of :mod:`synth.simulate`: one compiled loop over plant steps.
+
+Each plant step of length ``h`` advances the linear part exactly (zero-order-hold
+discretisation, ``x⁺ = A_d x + B_d u`` with ``A_d, B_d`` from one matrix exponential), while the
+nonlinear parts are updated between steps:
+
+* the environment mode (free / in contact / band stretched) is chosen from ``x_s``;
+* Dahl friction ``F`` of each arm follows the displacement ``Δx`` of the step exactly,
+
+  .. math::
+
+      \\frac{dF}{dx} = \\sigma \\Bigl(1 - \\frac{F}{f_C}\\operatorname{sgn}\\dot x\\Bigr)
+      \\;\\Rightarrow\\;
+      F^+ = s f_C + (F - s f_C)\\, e^{-\\sigma |\\Delta x| / f_C}, \\quad s = \\operatorname{sgn}\\Delta x,
+
+  which keeps ``|F| <= f_C`` for any step; over the step the plant feels ``F`` at its
+  predicted mid-step value ``F(Δx = v h/2)`` (second order in ``h``);
+* every ``n_sub`` steps the controller ticks: it reads quantised encoder positions, runs the
+  discrete velocity and acceleration estimators, updates its own Dahl compensator and holds
+  its forces until the next tick (sampled mode); in continuous mode the controller is part of
+  the linear state and only the compensator, gravity and quantisation error are held inputs.
+
+The loop is compiled with numba when it is installed (``cache=True``); otherwise it runs as
+plain Python, slower but identical.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+# input vector u of every step
+U_VD, U_FC_M, U_FC_S, U_FN_M, U_FN_S, U_E_M, U_E_S, U_ONE = range(8)
+N_INPUTS = 8
+# output rows of Y (linear in [x; u])
+Y_FH, Y_FE, Y_FCM, Y_FCS, Y_AM, Y_AS = range(6)
+N_OUTPUTS = 6
+# recorded columns
+COLUMNS = ("x_m", "v_m", "x_s", "v_s", "x_d", "v_d", "f_h", "f_e", "f_cm", "f_cs", "a_m", "a_s", "f_fm", "f_fs", "mode")
+N_COLUMNS = len(COLUMNS)
+
+
+def _dahl(f: float, dx: float, fc: float, sigma: float) -> float:
+    if fc <= 0.0:
+        return 0.0
+    if dx == 0.0:
+        return f
+    s = 1.0 if dx > 0.0 else -1.0
+    return s * fc + (f - s * fc) * math.exp(-sigma * abs(dx) / fc)
+
+
+def _quant(x: float, q: float) -> float:
+    if q <= 0.0:
+        return x
+    return q * math.floor(x / q + 0.5)
+
+
+def _loop(ad, bd, y, lo, hi, xd, vd, x0, n_sub, sampled, delay, ctrl, fr, filt, out):  # pragma: no cover - compiled
+    """Run ``out.shape[0]`` plant steps, writing one row of :data:`COLUMNS` per step.
+
+    Parameters
+    ----------
+    ad : (3, n, n), bd : (3, n, 8), y : (3, 6, n + 8)
+        Discretised dynamics and output map of each environment mode.
+    lo, hi : float
+        Mode 1 when ``x_s > hi``, mode 2 when ``x_s < lo``, else mode 0.
+    xd, vd : (n_steps + 1,)
+        Intended position at each step start and its slope over the step.
+    x0 : (n,)
+    n_sub : int
+        Plant steps per controller tick.
+    sampled : bool
+    delay : int
+        Extra transport delay of the controller forces, in plant steps.
+    ctrl : (14,)
+        ``k, b_c, m_m_ff, b_m_ff, m_s_ff, b_s_ff, T, q_m, q_s, ghat_m, ghat_s, g_m, g_s, h``.
+    fr : (8,)
+        Plant Dahl ``f_C, sigma`` of master and slave, then the compensator's.
+    filt : (4, 3)
+        Velocity ``b, a`` and acceleration ``b, a`` estimator coefficients (zero padded).
+    out : (n_steps, 15)
+
+    Returns
+    -------
+    int
+        Steps completed (fewer than requested when the state diverged).
+    """
+    n_steps = out.shape[0]
+    n = x0.shape[0]
+    x = x0.copy()
+    xn = np.zeros(n)
+    u = np.zeros(8)
+    u[7] = 1.0
+    yv = np.zeros(6)
+    k, b_c, mmf, bmf, msf, bsf, T = ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6]
+    q_m, q_s, gh_m, gh_s, g_m, g_s, h = ctrl[7], ctrl[8], ctrl[9], ctrl[10], ctrl[11], ctrl[12], ctrl[13]
+    # encoder and estimator histories: [current, previous, before previous]
+    hm = np.zeros(3)
+    hs = np.zeros(3)
+    xm0 = _quant(x[0], q_m)
+    xs0 = _quant(x[2], q_s)
+    for i in range(3):
+        hm[i] = xm0
+        hs[i] = xs0
+    vm = np.zeros(3)
+    am = np.zeros(3)
+    vs = np.zeros(3)
+    as_ = np.zeros(3)
+    ff_m = 0.0
+    ff_s = 0.0
+    fh_m = 0.0
+    fh_s = 0.0
+    fcm = 0.0
+    fcs = 0.0
+    em = 0.0
+    es = 0.0
+    ring_len = delay + 1
+    ring_m = np.zeros(ring_len)
+    ring_s = np.zeros(ring_len)
+    done = n_steps
+    for j in range(n_steps):
+        if j % n_sub == 0:  # controller tick
+            xmq = _quant(x[0], q_m)
+            xsq = _quant(x[2], q_s)
+            fh_m = _dahl(fh_m, xmq - hm[0], fr[4], fr[5])
+            fh_s = _dahl(fh_s, xsq - hs[0], fr[6], fr[7])
+            if sampled:
+                for i in (2, 1):
+                    hm[i] = hm[i - 1]
+                    hs[i] = hs[i - 1]
+                    vm[i] = vm[i - 1]
+                    am[i] = am[i - 1]
+                    vs[i] = vs[i - 1]
+                    as_[i] = as_[i - 1]
+                hm[0] = xmq
+                hs[0] = xsq
+                vm[0] = filt[0, 0] * hm[0] + filt[0, 1] * hm[1] + filt[0, 2] * hm[2] - filt[1, 1] * vm[1] - filt[1, 2] * vm[2]
+                vs[0] = filt[0, 0] * hs[0] + filt[0, 1] * hs[1] + filt[0, 2] * hs[2] - filt[1, 1] * vs[1] - filt[1, 2] * vs[2]
+                am[0] = filt[2, 0] * hm[0] + filt[2, 1] * hm[1] + filt[2, 2] * hm[2] - filt[3, 1] * am[1] - filt[3, 2] * am[2]
+                as_[0] = filt[2, 0] * hs[0] + filt[2, 1] * hs[1] + filt[2, 2] * hs[2] - filt[3, 1] * as_[1] - filt[3, 2] * as_[2]
+                dvm = (hm[0] - hm[1]) / T
+                dvs = (hs[0] - hs[1]) / T
+                fcm = k * (xsq - xmq) + b_c * (dvs - dvm) + mmf * as_[0] + bmf * vs[0] + fh_m + gh_m
+                fcs = k * (xmq - xsq) + b_c * (dvm - dvs) + msf * am[0] + bsf * vm[0] + fh_s + gh_s
+            else:
+                hm[0] = xmq
+                hs[0] = xsq
+                em = xmq - x[0]
+                es = xsq - x[2]
+                fcm = fh_m + gh_m
+                fcs = fh_s + gh_s
+        if j == 0:
+            for i in range(ring_len):
+                ring_m[i] = fcm
+                ring_s[i] = fcs
+        slot = j % ring_len
+        ring_m[slot] = fcm
+        ring_s[slot] = fcs
+        late = (j + 1) % ring_len
+        u[0] = vd[j]
+        u[1] = ring_m[late]
+        u[2] = ring_s[late]
+        # friction held at its predicted mid-step value (second order in h)
+        u[3] = -_dahl(ff_m, 0.5 * h * x[1], fr[0], fr[1]) - g_m
+        u[4] = -_dahl(ff_s, 0.5 * h * x[3], fr[2], fr[3]) - g_s
+        u[5] = em
+        u[6] = es
+        mode = 0
+        if x[2] > hi:
+            mode = 1
+        elif x[2] < lo:
+            mode = 2
+        for r in range(6):
+            acc = 0.0
+            for c in range(n):
+                acc += y[mode, r, c] * x[c]
+            for c in range(8):
+                acc += y[mode, r, n + c] * u[c]
+            yv[r] = acc
+        row = out[j]
+        row[0] = x[0]
+        row[1] = x[1]
+        row[2] = x[2]
+        row[3] = x[3]
+        row[4] = x[4]
+        row[5] = vd[j]
+        row[6] = yv[0]
+        row[7] = yv[1]
+        row[8] = yv[2]
+        row[9] = yv[3]
+        row[10] = yv[4]
+        row[11] = yv[5]
+        row[12] = ff_m
+        row[13] = ff_s
+        row[14] = mode
+        for r in range(n):
+            acc = 0.0
+            for c in range(n):
+                acc += ad[mode, r, c] * x[c]
+            for c in range(8):
+                acc += bd[mode, r, c] * u[c]
+            xn[r] = acc
+        xn[4] = xd[j + 1]
+        ff_m = _dahl(ff_m, xn[0] - x[0], fr[0], fr[1])
+        ff_s = _dahl(ff_s, xn[2] - x[2], fr[2], fr[3])
+        bad = False
+        for r in range(n):
+            x[r] = xn[r]
+            if not abs(xn[r]) < 1.0e6:
+                bad = True
+        if bad:
+            done = j + 1
+            break
+    return done
+
+
+def _expm(m):  # pragma: no cover - compiled
+    """``exp(M)`` of a small square matrix: scaling and squaring of a 16-term Taylor series.
+
+    Written as loops so that no BLAS call (and no BLAS thread pool) is involved: the matrices
+    here are at most 17 × 17 and OpenBLAS's threads cost more than the arithmetic.  With
+    ``‖M/2^s‖₁ <= 1/8`` the truncation error is below ``1e-25`` relative.
+    """
+    n = m.shape[0]
+    norm = 0.0
+    for c in range(n):
+        col = 0.0
+        for r in range(n):
+            col += abs(m[r, c])
+        norm = max(norm, col)
+    s = 0
+    while norm > 0.125:
+        norm *= 0.5
+        s += 1
+    x = m / (2.0 ** s)
+    e = np.eye(n)
+    term = np.eye(n)
+    tmp = np.zeros((n, n))
+    for k in range(1, 17):
+        for r in range(n):
+            for c in range(n):
+                acc = 0.0
+                for i in range(n):
+                    acc += term[r, i] * x[i, c]
+                tmp[r, c] = acc / k
+        for r in range(n):
+            for c in range(n):
+                term[r, c] = tmp[r, c]
+                e[r, c] += tmp[r, c]
+    for _ in range(s):
+        for r in range(n):
+            for c in range(n):
+                acc = 0.0
+                for i in range(n):
+                    acc += e[r, i] * e[i, c]
+                tmp[r, c] = acc
+        for r in range(n):
+            for c in range(n):
+                e[r, c] = tmp[r, c]
+    return e
+
+
+try:  # numba compiles the loop; without it the same code runs as Python
+    import numba
+
+    _dahl = numba.njit(cache=True, inline="always")(_dahl)
+    _quant = numba.njit(cache=True, inline="always")(_quant)
+    loop = numba.njit(cache=True, nogil=True)(_loop)
+    expm = numba.njit(cache=True, nogil=True)(_expm)
+    COMPILED = True
+except ImportError:  # pragma: no cover - numba is a declared dependency
+    from scipy.linalg import expm  # noqa: F401
+
+    loop = _loop
+    COMPILED = False

@@ -1,0 +1,201 @@
+"""Summary of a sweep table: PNG figures (matplotlib Agg) and a rich terminal table.
+
+The figures show what a lab wants from a family of robots: how much of the slave's inertia the
+certified design can cancel (``m_s_ff / m_s``), and the transparency objective, against the swept
+inputs — a heat map over a two-input grid, a line over one input, a scatter for samples — plus the
+chosen ``k``, ``w0`` and ``m_s_ff``.  Points without a verified design are grey crosses.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+OK = ("optimal", "optimal_inaccurate")
+
+
+def input_columns(df: "pd.DataFrame") -> list[str]:
+    """The swept inputs of a sweep table: its dotted columns that are not ``sim.*`` metrics."""
+    return [c for c in df.columns if "." in c and not c.startswith("sim.")]
+
+
+def summary_figures(df: "pd.DataFrame", out_dir: Path | str, name: str | None = None,
+                    inputs: list[str] | None = None) -> list[Path]:
+    """Write the summary plots of a sweep table; return their paths.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        Rows as written to ``<name>.parquet`` (one per point and joint).
+    out_dir : path
+        Folder for ``<name>_inertia_cancellation.png``, ``<name>_objective.png`` and
+        ``<name>_gains.png``.
+    name : str, optional
+        File prefix (default ``sweep``).
+    inputs : list of str, optional
+        The swept columns (default: :func:`input_columns`); the first two numeric ones are
+        the axes.
+
+    Returns
+    -------
+    list of Path
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+    import pandas as pd
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    prefix = name or "sweep"
+    axes_cols = [c for c in (inputs or input_columns(df)) if c in df and pd.api.types.is_numeric_dtype(df[c])][:2]
+    if not axes_cols or not len(df):
+        return []
+    joints = list(dict.fromkeys(df["joint"])) if "joint" in df else [None]
+    paths = []
+    for col, label, scale in (("inertia_cancellation", "inertia cancellation m_s_ff / m_s (%)", 100.0),
+                              ("objective", "objective J (lower is more transparent)", 1.0)):
+        fig, axs = plt.subplots(1, len(joints), figsize=(5.2 * len(joints) + 0.8, 4.4), squeeze=False)
+        for ax, j in zip(axs[0], joints):
+            sub = df[df["joint"] == j] if j is not None else df
+            _panel(fig, ax, sub, axes_cols, col, scale, label)
+            ax.set_title(f"{j}" if j is not None and len(joints) > 1 else label, fontsize=10)
+        fig.suptitle(f"{prefix}: {label}" if len(joints) > 1 else prefix, fontsize=11)
+        fig.tight_layout()
+        path = out / f"{prefix}_{col}.png"
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        paths.append(path)
+    fig, axs = plt.subplots(len(joints), 3, figsize=(13, 3.6 * len(joints)), squeeze=False)
+    for row, j in zip(axs, joints):
+        sub = df[df["joint"] == j] if j is not None else df
+        for ax, (g, lab, sc) in zip(row, (("k", "k (N/cm)", 0.01), ("w0", "w0 (Hz)", 1 / (2 * math.pi)),
+                                          ("m_s_ff", "m_s_ff (kg)", 1.0))):
+            _lines(ax, sub, axes_cols, g, sc)
+            ax.set_ylabel(lab)
+            if j is not None and len(joints) > 1:
+                ax.set_title(str(j), fontsize=9)
+    fig.suptitle(f"{prefix}: chosen gains of the verified designs", fontsize=11)
+    fig.tight_layout()
+    path = out / f"{prefix}_gains.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    paths.append(path)
+    return paths
+
+
+def _panel(fig: Any, ax: Any, sub: "pd.DataFrame", cols: list[str], col: str, scale: float, label: str) -> None:
+    """Heat map over a full two-input grid, else a line (one input) or a scatter (samples)."""
+    import numpy as np
+
+    ok = sub["status"].isin(OK).to_numpy()
+    val = sub[col].to_numpy(dtype=float) * scale
+    if len(cols) == 2:
+        xs, ys = sorted(sub[cols[0]].unique()), sorted(sub[cols[1]].unique())
+        if len(xs) * len(ys) == len(sub) and len(xs) > 1 and len(ys) > 1:
+            grid = np.full((len(ys), len(xs)), np.nan)
+            xi = {v: i for i, v in enumerate(xs)}
+            yi = {v: i for i, v in enumerate(ys)}
+            for x, y, v, good in zip(sub[cols[0]], sub[cols[1]], val, ok):
+                grid[yi[y], xi[x]] = v if good else np.nan
+            im = ax.imshow(grid, origin="lower", cmap="viridis", aspect="auto")
+            fig.colorbar(im, ax=ax, label=label, shrink=0.85)
+            for (r, c), v in np.ndenumerate(grid):
+                ax.text(c, r, "×" if math.isnan(v) else f"{v:.3g}", ha="center", va="center", fontsize=7,
+                        color="0.5" if math.isnan(v) else ("white" if v < np.nanmean(grid) else "black"))
+            ax.set_xticks(range(len(xs)), [f"{v:g}" for v in xs], fontsize=8)
+            ax.set_yticks(range(len(ys)), [f"{v:g}" for v in ys], fontsize=8)
+            ax.set_xlabel(cols[0])
+            ax.set_ylabel(cols[1])
+            return
+        _log_axis(ax, sub[cols[0]].to_numpy(dtype=float))
+        _log_axis(ax, sub[cols[1]].to_numpy(dtype=float), "y")
+        sc = ax.scatter(sub[cols[0]][ok], sub[cols[1]][ok], c=val[ok], cmap="viridis", s=28)
+        ax.scatter(sub[cols[0]][~ok], sub[cols[1]][~ok], marker="x", color="0.5", s=24, label="no design")
+        fig.colorbar(sc, ax=ax, label=label, shrink=0.85)
+        ax.set_xlabel(cols[0])
+        ax.set_ylabel(cols[1])
+        return
+    x = sub[cols[0]].to_numpy(dtype=float)
+    _log_axis(ax, x)
+    order = np.argsort(x)
+    ax.plot(x[order][ok[order]], val[order][ok[order]], "o-", ms=4)
+    ax.plot(x[~ok], np.zeros(int((~ok).sum())), "x", color="0.5", label="no design")
+    ax.set_xlabel(cols[0])
+    ax.set_ylabel(label)
+    ax.grid(alpha=0.3)
+
+
+def _lines(ax: Any, sub: "pd.DataFrame", cols: list[str], g: str, scale: float) -> None:
+    """Gain ``g`` against the first input, one line per value of the second."""
+    ok = sub[sub["status"].isin(OK)]
+    if len(cols) == 2 and ok[cols[1]].nunique() <= 8:
+        for y, grp in ok.groupby(cols[1]):
+            grp = grp.sort_values(cols[0])
+            ax.plot(grp[cols[0]], grp[g] * scale, "o-", ms=3, label=f"{cols[1].rsplit('.', 2)[-2]} {y:g}")
+        if ok[cols[1]].nunique():
+            ax.legend(fontsize=7, title=cols[1], title_fontsize=7)
+    else:
+        ax.plot(ok[cols[0]], ok[g] * scale, "o", ms=3)
+    _log_axis(ax, sub[cols[0]].to_numpy(dtype=float))
+    ax.set_xlabel(cols[0])
+    ax.grid(alpha=0.3)
+
+
+def _log_axis(ax: Any, values: Any, which: str = "x") -> None:
+    """A log axis when the swept values are positive and span a decade or more (a geometric grid)."""
+    import numpy as np
+
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if len(v) and v.min() > 0 and v.max() / v.min() >= 10:
+        (ax.set_xscale if which == "x" else ax.set_yscale)("log")
+
+
+def summary_table(df: "pd.DataFrame", info: dict[str, Any]) -> None:
+    """Print the end-of-sweep summary: statuses, then per joint the spread of the results."""
+    from rich.table import Table
+
+    from .display import console
+
+    con = console()
+    t = Table(title=f"sweep {info['sweep']} — {info['points']} points, method {info['method']}")
+    t.add_column("joint", no_wrap=True)
+    for c in ("rows", "verified", "no design"):
+        t.add_column(c, justify="right")
+    t.add_column("m_s_ff/m_s % min / med / max", justify="right")
+    t.add_column("J min / med / max", justify="right")
+    bests = []
+    for name, j in info["joints"].items():
+        ic, ob = j["inertia_cancellation"], j["objective"]
+        t.add_row(str(name), str(j["rows"]), str(j["verified"]), str(j["rows"] - j["verified"]),
+                  f"{100 * ic['min']:.3g} / {100 * ic['median']:.3g} / {100 * ic['max']:.3g}" if ic else "–",
+                  f"{ob['min']:.3g} / {ob['median']:.3g} / {ob['max']:.3g}" if ob else "–")
+        best = j.get("best_inertia_cancellation_at")
+        if best:
+            at = ", ".join(f"{k} = {v:g}" if isinstance(v, (int, float)) else f"{k} = {v}" for k, v in best.items())
+            bests.append(f"{name}: most inertia cancellation ({100 * ic['max']:.3g} %) at {at}")
+    con.print(t)
+    for line in bests:
+        con.print(line)
+    if info["by_status"]:
+        con.print("status: " + ", ".join(f"{k} {v}" for k, v in sorted(info["by_status"].items())))
+    failed = df[~df["status"].isin(OK)] if len(df) else df
+    for _, r in failed.head(5).iterrows():
+        con.print(f"  [red]point {r['point']} ({r['joint']}): {r['status']}[/] — {r['error']}")
+    if len(failed) > 5:
+        con.print(f"  … and {len(failed) - 5} more failed rows (column 'error' of the parquet file)")
+    rate = info["points_per_s"]
+    if not info["computed"]:
+        con.print(f"nothing left to solve: all {info['reused']} points were saved before")
+    else:
+        con.print(f"{info['computed']} points solved on {info['where']} in {info['elapsed_s']:.1f} s"
+                  + (f" ({rate:.2f} points/s)" if rate else "")
+                  + (f", {info['reused']} kept from before" if info["reused"] else ""))
+    con.print(f"wrote {info['parquet']}" + "".join(f"\n      {p}" for p in info["figures"]))
+

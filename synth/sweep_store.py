@@ -1,0 +1,148 @@
+"""Crash-safe storage of sweep rows: Parquet part files, compacted atomically.
+
+Every batch of finished points becomes its own part file ``DIR/<name>.parts/part-<run>-<seq>.parquet``,
+written to a temporary name and moved into place with :func:`os.replace` (a reader never sees a
+half-written file).  :meth:`Store.compact` merges the compacted ``DIR/<name>.parquet`` and the
+parts into a new ``DIR/<name>.parquet`` (tmp + rename again) and only then deletes the parts, so
+a kill at any moment loses no finished point; rows are keyed by ``(point_key, joint)`` and every
+reader drops duplicates, so no moment duplicates one either.  The sweep's fingerprint (base
+problem digest, method, simulate, fixed overrides) rides along in the Parquet schema metadata
+and in ``parts/manifest.json`` so ``--resume`` can refuse results made by a different sweep.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from .problem import GAIN_NAMES
+from .sweep_spec import Sweep
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+META_KEY = b"synth.sweep"
+
+
+class Store:
+    """Part files in ``DIR/<name>.parts/`` and the compacted ``DIR/<name>.parquet``."""
+
+    def __init__(self, out_dir: Path, name: str, run_id: str) -> None:
+        self.out_dir, self.name, self.run_id = Path(out_dir), name, run_id
+        self.parquet = self.out_dir / f"{name}.parquet"
+        self.parts = self.out_dir / f"{name}.parts"
+        self.manifest = self.parts / "manifest.json"
+        self._seq = 0
+
+    # -- state on disk
+    def reset(self) -> None:
+        """Forget earlier results (a run without ``--resume``)."""
+        if self.parts.exists():
+            shutil.rmtree(self.parts)
+        self.parquet.unlink(missing_ok=True)
+
+    def saved_fingerprint(self) -> dict[str, Any] | None:
+        if self.parquet.exists():
+            import pyarrow.parquet as pq
+
+            meta = pq.read_schema(self.parquet).metadata or {}
+            if META_KEY in meta:
+                return json.loads(meta[META_KEY])["fingerprint"]
+        if self.manifest.exists():
+            return json.loads(self.manifest.read_text(encoding="utf-8"))["fingerprint"]
+        return None
+
+    def begin(self, meta: dict[str, Any]) -> None:
+        self.meta = meta
+        self.parts.mkdir(parents=True, exist_ok=True)
+        _atomic_write_bytes(self.manifest, json.dumps(meta, indent=2).encode())
+
+    def part_files(self) -> list[Path]:
+        if not self.parts.exists():
+            return []
+        return sorted(p for p in self.parts.glob("*.parquet") if not p.name.startswith("."))
+
+    def load(self) -> "pd.DataFrame":
+        """Every saved row, compacted file first then parts in write order, duplicates dropped."""
+        import pandas as pd
+
+        frames = [pd.read_parquet(self.parquet)] if self.parquet.exists() else []
+        frames += [pd.read_parquet(p) for p in self.part_files()]
+        frames = [f for f in frames if len(f)]
+        if not frames:
+            return pd.DataFrame(columns=["point", "point_key", "joint", "status"])
+        df = pd.concat(frames, ignore_index=True)
+        done = df["status"] != "lost"
+        solved_keys = set(zip(df.loc[done, "point_key"], df.loc[done, "joint"]))
+        stale = (~done) & pd.Series([k in solved_keys for k in zip(df["point_key"], df["joint"])], index=df.index)
+        return df[~stale].drop_duplicates(subset=["point_key", "joint"], keep="first").reset_index(drop=True)
+
+    # -- writing
+    def append(self, rows: list[dict[str, Any]]) -> None:
+        """One part file holding ``rows`` (all joints of each point together), atomically."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        if not rows:
+            return
+        self._seq += 1
+        path = self.parts / f"part-{self.run_id[:12]}-{self._seq:07d}.parquet"
+        table = pa.Table.from_pylist(rows)
+        tmp = path.with_name(f".{path.name}.tmp")
+        pq.write_table(table, tmp)
+        os.replace(tmp, path)
+
+    def compact(self, sweep: Sweep) -> "pd.DataFrame":
+        """Merge everything saved into ``DIR/<name>.parquet`` (points of ``sweep`` only), then drop the parts."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        parts = self.part_files()
+        df = self.load()
+        order = {p.key: p.index for p in sweep.points}
+        joint_order = {j: i for i, j in enumerate(sweep.joints)}
+        df = df[df["point_key"].isin(order.keys())].copy()
+        df["point"] = df["point_key"].map(order).astype("int64")
+        df["_j"] = df["joint"].map(joint_order).fillna(len(joint_order))
+        df = _normalise(df.sort_values(["point", "_j"]).drop(columns="_j").reset_index(drop=True), sweep)
+        table = pa.Table.from_pandas(df, preserve_index=False)
+        meta = dict(table.schema.metadata or {})
+        meta[META_KEY] = json.dumps(self.meta).encode()
+        table = table.replace_schema_metadata(meta)
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        tmp = self.parquet.with_name(f".{self.parquet.name}.tmp")
+        pq.write_table(table, tmp)
+        os.replace(tmp, self.parquet)
+        for p in parts:  # safe: their rows are in the compacted file now
+            p.unlink(missing_ok=True)
+        if set(df["point_key"]) >= order.keys():  # complete: the parquet file is the whole state
+            shutil.rmtree(self.parts, ignore_errors=True)
+        return df
+
+
+def _atomic_write_bytes(path: Path, data: bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+
+
+def _normalise(df: "pd.DataFrame", sweep: Sweep) -> "pd.DataFrame":
+    """Fixed column order and dtypes (parts written by different runs may infer differently)."""
+    import pandas as pd
+
+    for c in (*GAIN_NAMES, "objective", "inertia_cancellation", "min_eta", "worst_frequency_rad_s",
+              "t_point_s", "t_solve_s", "t_certify_s", "t_cpu_s"):
+        if c in df:
+            df[c] = pd.to_numeric(df[c], errors="coerce").astype("float64")
+    if "absolutely_stable" in df:
+        df["absolutely_stable"] = df["absolutely_stable"].astype("boolean")
+    for c in ("point_key", "joint", "certificate", "status", "error", "worker", "run_id"):
+        if c in df:
+            df[c] = df[c].astype("string")
+    first = ["point", "point_key", "joint", *sweep.input_columns]
+    rest = [c for c in df.columns if c not in first]
+    return df[[c for c in first if c in df] + rest]

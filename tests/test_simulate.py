@@ -1,0 +1,271 @@
+"""Time-domain simulation: the linear limit against the model, the paper's experiments, inputs."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import synth
+from synth.certify import certify_box
+from synth.errors import InputError
+from synth.model import Gains, TwoPort, joint_gains, nominal_plant, plants, two_port
+from synth.problem import load_problem
+from synth.scenario import intended_motion, parse_scenario
+from synth.sim_metrics import impedance_at
+from synth.simulate import (experiment_traces, resolve_gains, run, simulate, verification_metrics,
+                            witness_trace)
+
+LINEAR = {"friction": False, "quantization": False, "sampling": False}
+SAMPLED = {"friction": False, "quantization": False, "sampling": True}
+
+
+def paper_plant(rate_hz: float | None = 1000.0, level: float = 1.0, **gains: float) -> dict:
+    """The DESIGN.md worked plant with the paper's gains (k = 10 N/cm, w0 = 12 Hz, m_s_ff = 0.75 m_s)
+    and friction, encoders and a 1 kHz loop added."""
+    g = {"k": 1000.0, "w0": 2 * math.pi * 12, "m_s_ff": 0.75 * 0.7, **gains}
+    ctl = {"gains": g, "friction_compensation": {"level": level}}
+    if rate_hz:
+        ctl["rate_hz"] = rate_hz
+    return {"name": "paper_friction",
+            "robot": {"master": {"mass": 0.2, "damping": 5.0, "coulomb": 0.3, "encoder_resolution": 5e-6},
+                      "slave": {"mass": 0.7, "damping": 25.0, "coulomb": 0.6, "encoder_resolution": 2e-6}},
+            "controller": ctl, "environments": [{"stiffness": 300.0, "damping": 2.0}]}
+
+
+def sine(f_hz: float, env: object, nonideal: dict, duration: float = 5.0, **extra: object) -> dict:
+    return {"name": "probe", "duration_s": duration, "environment": env, "nonideal": nonideal,
+            "operator": {"motion": "sine", "amplitude": 0.01, "frequency_hz": f_hz}, **extra}
+
+
+def model_zt(tp: TwoPort, f_hz: float, env: dict | None) -> complex:
+    s = 2j * math.pi * f_hz
+    ze = 0.0 if env is None else env["stiffness"] / s + env.get("damping", 0.0) + env.get("mass", 0.0) * s
+    return complex(tp.z_t(np.array([s]), np.array([ze]))[0])
+
+
+# ------------------------------------------------------------------------------------------
+# the linear limit
+
+
+@pytest.mark.parametrize("env", [{"stiffness": 300.0, "damping": 2.0}, None,
+                                 {"stiffness": 1000.0, "damping": 2.0, "mass": 0.1}])
+@pytest.mark.parametrize("m_s_ff", [0.0, 0.5])
+def test_continuous_linear_run_is_z_t(env: dict | None, m_s_ff: float) -> None:
+    p = load_problem("problems/paper_example.yaml")
+    j = p.joints[0]
+    g = joint_gains(j, m_s_ff=m_s_ff, b_c=1.0)
+    tr = simulate(p, g, sine(1.0, env or "none", LINEAR))
+    assert tr.info["sampled"] is False
+    z, zt = impedance_at(tr, 1.0), model_zt(two_port(j, g), 1.0, env)
+    assert abs(z / zt - 1) < 0.02
+    assert abs(z / zt - 1) < 2e-3  # in fact far better: the linear part is discretised exactly
+
+
+def test_sampled_linear_run_is_the_delay_model() -> None:
+    p = load_problem("problems/davinci_psm.yaml")
+    j = p.joints[0]
+    env = {"stiffness": 300.0, "damping": 2.0}
+    g = joint_gains(j, m_s_ff=0.05)
+    delayed, continuous = two_port(j, g), TwoPort(nominal_plant(j), g, 0.0)
+    assert delayed.tau == pytest.approx(5e-4)
+    tr = simulate(p, g, sine(1.0, env, SAMPLED, duration=6.0))
+    assert tr.info["sampled"] and tr.info["substeps"] == 4
+    assert abs(impedance_at(tr, 1.0) / model_zt(delayed, 1.0, env) - 1) < 0.03
+    # at 10 Hz the hold's delay is visible: the delay model still fits, the continuous one not
+    tr = simulate(p, g, sine(10.0, env, SAMPLED, duration=3.0))
+    z = impedance_at(tr, 10.0)
+    assert abs(z / model_zt(delayed, 10.0, env) - 1) < 0.03
+    assert abs(z / model_zt(continuous, 10.0, env) - 1) > 0.05
+
+
+def test_trace_shapes_and_units() -> None:
+    p = load_problem("problems/davinci_psm.yaml")
+    tr = simulate(p, None, "rubber-band")
+    n = tr.t.size
+    assert n == round(6.0 / tr.info["h_s"])
+    assert all(getattr(tr, a).shape == (n,) for a in ("x_m", "x_s", "f_h", "f_e", "x_d"))
+    assert np.allclose(np.diff(tr.t), 2.5e-4)
+    assert np.max(np.abs(tr.x_d)) == pytest.approx(0.02, rel=1e-3)
+    # linear spring environment: f_e = k_e x_s + b_e v_s
+    assert np.allclose(tr.f_e, 300.0 * tr.x_s + 2.0 * tr.v_s)
+    # Dahl friction never exceeds its Coulomb level
+    assert np.max(np.abs(tr.f_fs)) <= 0.45 + 1e-12 and np.max(np.abs(tr.f_fs)) > 0.44
+
+
+# ------------------------------------------------------------------------------------------
+# the paper's experiments
+
+
+def test_free_space_inertia_and_friction_cancellation() -> None:
+    p = load_problem(paper_plant())
+    j = p.joints[0]
+    g = joint_gains(j)
+    assert certify_box(plants(j), g, j.controller.tau).absolutely_stable
+    vm = verification_metrics(p, j, g)
+    # about 75 % of the slave inertia cancelled (F2 and the coupling take a few percent)
+    assert 0.65 < vm["inertia_cancelled"] < 0.85
+    s = 2j * math.pi
+    expected = (two_port(j, g.with_(m_s_ff=0.0)).z_t(np.array([s]), np.array([0j]))[0]
+                - two_port(j, g).z_t(np.array([s]), np.array([0j]))[0]).imag / (2 * math.pi) / 0.7
+    assert vm["inertia_cancelled"] == pytest.approx(expected, abs=0.03)
+    # uncompensated, the hand feels the master's 0.3 N and most of the slave's 0.6 N (the coupling
+    # spring must unwind at each reversal before the slave's friction turns round)
+    assert 0.65 < vm["coulomb_felt_uncompensated_N"] <= 0.92
+    assert vm["friction_cancelled"] >= 0.9
+    assert abs(vm["coulomb_felt_N"]) < 0.1 * vm["coulomb_felt_uncompensated_N"]
+    assert vm["energy_growth_1_per_s"] < 0.05 and vm["diverged"] is False
+    json.dumps(vm, allow_nan=False)
+
+
+def test_friction_compensation_level_scales_the_cancelled_share() -> None:
+    half = load_problem(paper_plant(level=0.5))
+    vm = verification_metrics(half, half.joints[0], joint_gains(half.joints[0]))
+    assert 0.4 < vm["friction_cancelled"] < 0.6
+    assert vm["friction_compensation_level"] == 0.5
+
+
+def test_experiment_traces_pairs() -> None:
+    p = load_problem("problems/davinci_psm.yaml")
+    out = experiment_traces(p, None, {"m_s_ff": 0.05})
+    assert set(out) == {"rubber-band", "free-space"}
+    for pair in out.values():
+        assert set(pair) == {"compensated", "uncompensated"}
+        assert pair["compensated"].info["gains"]["m_s_ff"] == 0.05
+        assert pair["uncompensated"].info["gains"]["m_s_ff"] == 0.0
+        assert pair["uncompensated"].info["friction_level"] == 0.0
+    rb = out["rubber-band"]
+    # compensation brings the hand's force closer to the environment's
+    assert rb["compensated"].metrics["force_rms_N"] < 0.5 * rb["uncompensated"].metrics["force_rms_N"]
+
+
+def test_unstable_gains_show_energy_growth() -> None:
+    p = load_problem("problems/davinci_psm.yaml")
+    j = p.joints[0]
+    stable, unstable = joint_gains(j, m_s_ff=0.05), joint_gains(j, m_s_ff=0.5)
+    assert not certify_box(plants(j), unstable, j.controller.tau).absolutely_stable
+    assert simulate(p, stable, "rubber-band").metrics["energy_growth_1_per_s"] < 0.05
+    grow = simulate(p, unstable, "rubber-band").metrics
+    assert grow["energy_growth_1_per_s"] > 0.5 or grow["diverged"]
+
+
+def test_witness_trace_grows_at_the_predicted_rate() -> None:
+    from synth.witness import find_witness
+
+    p = load_problem("problems/davinci_psm.yaml")
+    j = p.joints[0]
+    g = joint_gains(j, m_s_ff=0.3)
+    verdict = certify_box(plants(j), g, j.controller.tau)
+    w = find_witness(nominal_plant(j), g, j.controller.tau, verdict)
+    assert w is not None and w["growth_rate_1_per_s"] > 0
+    tr = witness_trace(j, g, w)
+    assert tr.metrics["energy_growth_1_per_s"] == pytest.approx(w["growth_rate_1_per_s"], rel=0.2)
+
+
+# ------------------------------------------------------------------------------------------
+# environments and motions
+
+
+def test_contact_and_rubber_band_are_unilateral() -> None:
+    p = load_problem("problems/paper_example.yaml")
+    wall = simulate(p, None, sine(0.5, {"type": "contact", "position": 0.005, "stiffness": 5000.0, "damping": 5.0},
+                                  LINEAR, duration=4.0))
+    out = wall.x_s < 0.005
+    assert np.all(wall.f_e[out] == 0) and out.any() and (~out).any()
+    assert wall.x_s.max() < 0.0075  # the wall stops the slave (x_d reaches 0.01)
+    band = simulate(p, None, sine(0.5, {"type": "rubber_band", "anchor": 0.0, "slack": 0.004, "stiffness": 800.0},
+                                  LINEAR, duration=4.0))
+    slack = np.abs(band.x_s) < 0.004
+    assert np.all(band.f_e[slack] == 0)
+    assert np.all(band.f_e[band.x_s > 0.0045] > 0) and np.all(band.f_e[band.x_s < -0.0045] < 0)
+
+
+def test_motions(tmp_path) -> None:
+    t = np.array([0.0, 0.5, 1.0, 2.0, 3.5])
+    ramp = parse_scenario({"name": "r", "operator": {"motion": "ramp", "amplitude": 0.02, "ramp_s": 1.0, "start_s": 0.5}})
+    assert np.allclose(intended_motion(ramp.operator, t), [0, 0, 0.01, 0.02, 0.02])
+    steps = parse_scenario({"name": "s", "operator": {"motion": "steps", "levels": [0.0, 0.01], "period_s": 1.0,
+                                                      "rise_s": 0.0}})
+    assert np.allclose(intended_motion(steps.operator, t), [0, 0, 0.01, 0, 0.01])
+    csv = tmp_path / "traj.csv"
+    csv.write_text("t,x\n0,0\n1,0.01\n2,0\n")
+    rec = parse_scenario({"name": "f", "operator": {"motion": "file", "path": "traj.csv"}}, base_dir=tmp_path)
+    assert np.allclose(intended_motion(rec.operator, t), [0, 0.005, 0.01, 0, 0])
+    hold = parse_scenario({"name": "h", "operator": {"motion": "hold", "offset": 0.003}})
+    assert np.allclose(intended_motion(hold.operator, t), 0.003)
+
+
+# ------------------------------------------------------------------------------------------
+# inputs
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"hand": {"damping": -1}}, "scenarios.0.hand.damping: must be >= 0, got -1"),
+    ({"speed": 3}, "scenarios.0.speed: unknown key"),
+    ({"operator": {"motion": "zigzag"}}, "scenarios.0.operator.motion: must be one of sine, ramp"),
+    ({"operator": {"motion": "sine", "frequency_hz": 0}}, "scenarios.0.operator.frequency_hz: must be > 0, got 0"),
+    ({"operator": {"motion": "sine", "levels": [1]}}, "scenarios.0.operator.levels: unknown key"),
+    ({"environment": {"type": "wall"}}, "scenarios.0.environment.type: must be one of spring, contact"),
+    ({"environment": {"type": "contact", "position": 0.0}}, "scenarios.0.environment.stiffness: required"),
+    ({"environment": 5}, "scenarios.0.environment: must be none or a mapping"),
+    ({"nonideal": {"sampling": "yes"}}, "scenarios.0.nonideal.sampling:"),
+    ({"duration_s": -2.0}, "scenarios.0.duration_s: must be > 0, got -2"),
+    ({"operator": {"motion": "file", "path": "nope.csv"}}, "scenarios.0.operator.path: no such trajectory file"),
+])
+def test_scenario_errors_name_the_field(change: dict, message: str) -> None:
+    raw = load_problem("problems/davinci_psm.yaml").model_dump(exclude_none=True)
+    raw = {k: v for k, v in raw.items() if k not in ("joints", "source")}
+    raw.update(robot=load_problem("problems/davinci_psm.yaml").joints[0].robot.model_dump(),
+               controller=load_problem("problems/davinci_psm.yaml").joints[0].controller.model_dump(exclude_none=True))
+    raw["scenarios"] = [{"name": "x", **change}]
+    p = load_problem(raw)
+    with pytest.raises(InputError) as err:
+        simulate(p, None, "x")
+    assert str(err.value).startswith(message)
+    assert "\n" not in str(err.value)
+
+
+def test_gains_sources(tmp_path) -> None:
+    p = load_problem("problems/davinci_psm.yaml")
+    j = p.joints[0]
+    assert resolve_gains(None, j) == joint_gains(j)
+    assert resolve_gains({"m_s_ff": 0.1}, j) == joint_gains(j, m_s_ff=0.1)
+    path = tmp_path / "result.json"
+    path.write_text(json.dumps({"joints": [{"name": "davinci_psm", "gains": {**joint_gains(j).as_dict(), "k": 500.0}}]}))
+    assert resolve_gains(str(path), j).k == 500.0
+    with pytest.raises(InputError, match="gains.kk: unknown gain"):
+        resolve_gains({"kk": 1.0}, j)
+    path.write_text(json.dumps({"joints": [{"name": "davinci_psm", "gains": None}]}))
+    with pytest.raises(InputError, match="no verified gains"):
+        resolve_gains(path, j)
+    with pytest.raises(InputError, match="--scenario: must be one of rubber-band, free-space"):
+        simulate(p, None, "nowhere")
+    assert isinstance(resolve_gains(Gains(k=3.0, w0=10.0), j), Gains)
+
+
+def test_package_api_is_callable_after_the_module_import() -> None:
+    import synth.simulate  # noqa: F401  (rebinds synth.simulate to the module)
+
+    tr = synth.simulate("problems/davinci_psm.yaml", None, scenario="free-space")
+    assert tr.scenario.name == "free-space" and tr.info["compensated"]
+
+
+def test_cli_writes_traces_and_figures(tmp_path, capsys) -> None:
+    from synth.cli import main
+
+    out = tmp_path / "sim"
+    code = main(["simulate", "problems/davinci_psm.yaml", "--scenario", "free-space", "--out", str(out), "--json",
+                 "--set", "controller.gains.m_s_ff=0.3", "--witness"])
+    assert code == 0
+    data = json.loads(capsys.readouterr().out)
+    assert [r["scenario"] for r in data["runs"]] == ["free-space"]
+    for name in ("free-space.npz", "free-space.uncompensated.npz", "free-space.png", "free-space.comparison.png",
+                 "witness.npz", "witness.png"):
+        assert (out / name).is_file(), name
+    with np.load(out / "free-space.npz") as z:
+        assert z["f_h"].shape == z["t"].shape
+    assert data["witness"][0]["absolutely_stable"] is False
+    assert main(["simulate", "problems/davinci_psm.yaml", "--scenario", "nope", "--out", str(out)]) == 2
+    assert "--scenario: must be one of" in capsys.readouterr().err
