@@ -137,6 +137,15 @@ def main() -> None:
     print(f"  wall time (best of 5, incl. setup and metrics): {best * 1e3:.1f} ms "
           f"-> real-time factor {DURATION_S / best:.0f}x (goal: 200x, i.e. < 50 ms)")
 
+    # the continuous controller (no rate_hz): 9 states, controller filters inside the exact step
+    cont = spec.model_copy(update={"nonideal": spec.nonideal.model_copy(update={"sampling": False})})
+    run(joint, gains, cont)
+    t0 = time.perf_counter()
+    trc = run(joint, gains, cont)
+    t_cont = time.perf_counter() - t0
+    print(f"  continuous controller, friction and quantisation on: {t_cont * 1e3:.1f} ms for {DURATION_S:g} s "
+          f"({trc.t.size} steps) -> real-time factor {DURATION_S / t_cont:.0f}x")
+
     t0 = time.perf_counter()
     tb, xb, fb = baseline(joint, gains, spec, BASELINE_S)
     t_base = (time.perf_counter() - t0) * DURATION_S / BASELINE_S

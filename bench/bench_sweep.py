@@ -9,6 +9,7 @@ second with 2 workers than with 1 on a 2-core machine, and a 1-worker sweep's co
 
 from __future__ import annotations
 
+import os
 import statistics
 import sys
 import tempfile
@@ -22,10 +23,12 @@ SWEEP = ROOT / "problems" / "sweep_damping.yaml"
 REPEATS = 2
 
 
-def _in_process(sweep) -> list[float]:
+def _in_process(sweep) -> tuple[list[float], float]:
+    """Wall time of each point solved here one after another, and the total CPU time."""
     from synth.sweep import solve_point
 
     times = []
+    c0 = time.process_time()
     for p in sweep.points:
         task = {"base": sweep.base_raw, "overrides": sweep.overrides(p), "method": sweep.spec.method,
                 "simulate": sweep.spec.simulate, "joints": list(sweep.joints)}
@@ -33,7 +36,7 @@ def _in_process(sweep) -> list[float]:
         rows = solve_point(task)
         times.append(time.perf_counter() - t)
         assert rows and rows[0]["status"], rows
-    return times
+    return times, time.process_time() - c0
 
 
 def main() -> None:
@@ -51,13 +54,16 @@ def main() -> None:
     n = len(sweep.points)
     print(f"sweep {sweep.name}: {n} points, method {sweep.spec.method}")
 
-    base = _in_process(sweep)
+    print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores "
+          "(other work on the machine makes the wall-clock figures pessimistic)")
+    base, base_cpu = _in_process(sweep)
     base_total = sum(base)
     print(f"in-process baseline: {base_total:.2f} s for {n} points = {base_total / n:.3f} s/point "
           f"(first {base[0]:.2f} s incl. compile, then median {statistics.median(base[1:]):.3f} s)")
 
     # 1 and 2 workers, interleaved and repeated: the machine is shared, the best run of each counts
     walls: dict[int, list[float]] = {1: [], 2: []}
+    cpu: dict[int, list[float]] = {1: [], 2: []}
     for _ in range(REPEATS):
         for workers in (1, 2):
             with tempfile.TemporaryDirectory() as tmp:
@@ -67,6 +73,7 @@ def main() -> None:
             df = out.frame
             assert len(df) == n * len(sweep.joints) and df["point_key"].is_unique
             walls[workers].append(wall)
+            cpu[workers].append(float(df["t_cpu_s"].sum()))
             print(f"{workers} worker{'s' if workers > 1 else ' '}: {wall:6.2f} s wall = {n / wall:5.2f} points/s "
                   f"(mean t_point on the workers {df['t_point_s'].mean():.3f} s; "
                   f"{int((df['status'] == 'optimal').sum())}/{len(df)} optimal)")
@@ -77,6 +84,9 @@ def main() -> None:
     print(f"best of {REPEATS}: 1 worker {rates[1]:.2f} points/s, 2 workers {rates[2]:.2f} points/s")
     print(f"speed-up with 2 workers: {speedup:.2f}x (goal >= 1.7x)")
     print(f"1-worker sweep cost per point / in-process solve: {overhead:.3f}x (goal <= 1.2x)")
+    print(f"CPU time per point on a worker / in-process: {min(cpu[1]) / base_cpu:.3f}x with 1 worker, "
+          f"{min(cpu[2]) / base_cpu:.3f}x with 2 (contention-free view of the per-point overhead)")
+    print(f"load average after: {os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":

@@ -162,6 +162,32 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from .sim_figures import experiment_figure, trace_figure
     from .simulate import _jsonable, resolve_gains, resolve_scenario, run, scenario_names
 
+    def witness_run(joint: Any, gains: Any, out_dir: Path, several: bool) -> dict[str, Any]:
+        """Simulate the destabilising terminations of an unstable design (``simulate --witness``)."""
+        from .certify import certify_box
+        from .model import Plant, nominal_plant, plants
+        from .simulate import witness_trace
+
+        verdict = certify_box(plants(joint), gains, joint.controller.tau)
+        entry: dict[str, Any] = {"joint": joint.name, "absolutely_stable": verdict.absolutely_stable}
+        if verdict.absolutely_stable:
+            return entry | {"status": "absolutely stable, no witness to simulate"}
+        try:
+            from .witness import find_witness
+        except ImportError:
+            return entry | {"status": "skipped (synth.witness is not available)"}
+        plant = Plant(**verdict.corner) if verdict.corner else nominal_plant(joint)
+        w = find_witness(plant, gains, joint.controller.tau, verdict)
+        if w is None:
+            return entry | {"status": "no witness found"}
+        tr = witness_trace(joint, gains, w)
+        stem = f"{joint.name}.witness" if several else "witness"
+        return entry | {"status": f"growth {tr.metrics['energy_growth_1_per_s']:.3g} 1/s simulated, "
+                                  f"{float(w.get('growth_rate_1_per_s') or 0.0):.3g} 1/s predicted",
+                        "witness": w, "metrics": tr.metrics,
+                        "trace": str(tr.save_npz(out_dir / f"{stem}.npz")),
+                        "figure": str(trace_figure(tr, out_dir / f"{stem}.png", title=f"witness ({joint.name})"))}
+
     problem = load_problem(args.problem, args.sets)
     out_dir = args.out or Path("results") / problem.name / "simulate"
     joints = list(problem.joints or [])
@@ -174,21 +200,21 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         for name in names:
             spec = resolve_scenario(problem, joint, name)
             stem = f"{joint.name}.{spec.name}" if several else spec.name
-            main = run(joint, gains, spec)
-            pair = {"compensated" if spec.compensation else "uncompensated": main}
+            trace = run(joint, gains, spec)
+            pair = {"compensated" if spec.compensation else "uncompensated": trace}
             if spec.compensation:
                 pair["uncompensated"] = run(joint, gains, spec.model_copy(update={"compensation": False}))
-            files = {"trace": main.save_npz(out_dir / f"{stem}.npz"),
-                     "figure": trace_figure(main, out_dir / f"{stem}.png")}
+            files = {"trace": trace.save_npz(out_dir / f"{stem}.npz"),
+                     "figure": trace_figure(trace, out_dir / f"{stem}.png")}
             if "uncompensated" in pair and spec.compensation:
                 files["trace_uncompensated"] = pair["uncompensated"].save_npz(out_dir / f"{stem}.uncompensated.npz")
                 files["comparison"] = experiment_figure(spec.name, pair, out_dir / f"{stem}.comparison.png")
             runs.append({"joint": joint.name, "scenario": spec.name, "compensated": spec.compensation,
-                         "metrics": main.metrics, "info": main.info,
+                         "metrics": trace.metrics, "info": trace.info,
                          "metrics_uncompensated": pair["uncompensated"].metrics if spec.compensation else None,
                          **{k: str(v) for k, v in files.items()}})
         if args.witness:
-            witnesses.append(_simulate_witness(joint, gains, out_dir, several))
+            witnesses.append(witness_run(joint, gains, out_dir, several))
     data = _jsonable({"problem": problem.name, "out": str(out_dir), "runs": runs,
                       "witness": witnesses if args.witness else None})
     if args.json:
@@ -197,38 +223,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         for r in runs:
             m = r["metrics"]
             sys.stdout.write(f"{r['joint']} / {r['scenario']}: position RMS {m['position_rms_m'] * 1000:.3g} mm, "
-                             f"force RMS {m['force_rms_N']:.3g} N, energy growth {m['energy_growth_1_per_s']} 1/s -> {r['trace']}\n")
+                             f"force RMS {m['force_rms_N']:.3g} N, energy growth {m['energy_growth_1_per_s']:.3g} 1/s -> {r['trace']}\n")
         for w in witnesses:
             sys.stdout.write(f"{w['joint']} witness: {w['status']}" + (f" -> {w['trace']}" if w.get("trace") else "") + "\n")
     return EXIT_OK
-
-
-def _simulate_witness(joint: Any, gains: Any, out_dir: Path, several: bool) -> dict[str, Any]:
-    """Simulate the destabilising terminations of an unstable design (``simulate --witness``)."""
-    from .certify import certify_box
-    from .model import Plant, nominal_plant, plants
-    from .sim_figures import trace_figure
-    from .simulate import witness_trace
-
-    verdict = certify_box(plants(joint), gains, joint.controller.tau)
-    entry: dict[str, Any] = {"joint": joint.name, "absolutely_stable": verdict.absolutely_stable}
-    if verdict.absolutely_stable:
-        return entry | {"status": "absolutely stable, no witness to simulate"}
-    try:
-        from .witness import find_witness
-    except ImportError:
-        return entry | {"status": "skipped (synth.witness is not available)"}
-    plant = Plant(**verdict.corner) if verdict.corner else nominal_plant(joint)
-    w = find_witness(plant, gains, joint.controller.tau, verdict)
-    if w is None:
-        return entry | {"status": "no witness found"}
-    tr = witness_trace(joint, gains, w)
-    stem = f"{joint.name}.witness" if several else "witness"
-    return entry | {"status": f"growth {tr.metrics['energy_growth_1_per_s']:.3g} 1/s simulated, "
-                              f"{w.get('growth_rate_1_per_s')} 1/s predicted",
-                    "witness": w, "metrics": tr.metrics,
-                    "trace": str(tr.save_npz(out_dir / f"{stem}.npz")),
-                    "figure": str(trace_figure(tr, out_dir / f"{stem}.png", title=f"witness ({joint.name})"))}
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:

@@ -91,7 +91,8 @@ def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = Tr
     t_check = time.perf_counter() - t0 - t_solve
     reason = None
     if verdict is None or not verdict.absolutely_stable:
-        reason = diagnose(joint) or (verdict.message if verdict else f"the {method} backend found no design ({status.value})")
+        reason = (diagnose(joint) or solver.get("reason")
+                  or (verdict.message if verdict else f"the {method} backend found no design ({status.value})"))
         if status.has_solution:
             status = Status.NOT_VERIFIED
     k, w0 = (gains.k, gains.w0) if gains is not None else (joint_gains(joint).k, joint_gains(joint).w0)

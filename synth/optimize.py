@@ -49,10 +49,10 @@ from .problem import GAIN_NAMES, Joint
 OUTER = ("k", "w0", "b_c")
 """Gains of the coarse grid (the others come from the convex inner problem or the NLP)."""
 
-GRID_POINTS = {0: 1, 1: 9, 2: 6, 3: 4}
+GRID_POINTS = {0: 1, 1: 8, 2: 5, 3: 4}
 """Coarse-grid points per outer dimension, by the number of outer dimensions."""
 
-N_STARTS = 4
+N_STARTS = 3
 """IPOPT starts (best non-adjacent grid points)."""
 
 MAX_ROUNDS = 10
@@ -192,6 +192,7 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None) -> Outcome
     if found is None:
         status = Status.NOT_VERIFIED if good or any(c["feasible"] for c in cands) else Status.INFEASIBLE
         info["status"] = status.value
+        info["reason"] = explain_infeasible(data, status)
         return Outcome(None, status, math.nan, info)
     g, j, v, source = found
     info["source"] = source
@@ -233,7 +234,7 @@ def _coarse_grid(joint: Joint, data: Any, box: list[Any], omega: NDArray[np.floa
         for name, a, i in zip(outer, axes, index):
             g7[GAIN_NAMES.index(name)] = a[i]
         if solver is not None:
-            r = solver.solve(data, g7, omega, iterations=2)
+            r = solver.solve(data, g7, omega, iterations=1)
             results.append(r)
             feasible = r.status.has_solution
             g7 = r.gains
@@ -366,6 +367,39 @@ def _dense_violations(data: Any, g: Gains, w: NDArray[np.float64], limit: int = 
                     found.append((v, f))
     found.sort()
     return np.array(sorted({f for _, f in found[:limit]}), dtype=float), worst
+
+
+def explain_infeasible(data: Any, status: Status) -> str:
+    """One sentence on why no design was found, naming the binding requirement and what would
+    relax it (the 3a/3b-with-delay case is :func:`synth.design.diagnose`'s)."""
+    if data.noise is not None:
+        from .noise import force_noise
+
+        q_m, q_s, rate, limit = data.noise
+        quiet = _gains(_quietest(data))
+        fn = force_noise(quiet, q_m, q_s, rate)
+        if fn.rms > limit:
+            return (f"constraints.force_noise_rms_max: even the quietest design the bounds allow (k = {quiet.k:g} N/m, "
+                    f"w0 = {quiet.w0:.4g} rad/s, least feed-forward) puts {fn.rms:.3g} N RMS of encoder noise on an "
+                    f"actuator, above the limit of {limit:g} N; raise the limit, use finer encoders "
+                    "(robot.*.encoder_resolution) or lower controller.bounds.k")
+    margin = f" with constraints.margin = {data.margin:g}" if data.margin > 0 else ""
+    if status == Status.NOT_VERIFIED:
+        return (f"the optimizer's candidates{margin} were not certified by the checker; "
+                "widen controller.bounds or add damping")
+    return (f"no gains inside controller.bounds satisfy Llewellyn's 3a-3c{margin}"
+            f"{' and the force-noise limit' if data.noise is not None else ''}; lower the k bounds, "
+            f"{'lower the margin, ' if data.margin > 0 else ''}add damping or raise rate_hz")
+
+
+def _quietest(data: Any) -> NDArray[np.float64]:
+    """All gains with the free ones at the least noisy value of their bounds (lowest k and
+    w0, feed-forward and b_c nearest zero)."""
+    g = data.fixed.copy()
+    for i, name in enumerate(data.free):
+        lo, hi = data.lo[i], data.hi[i]
+        g[GAIN_NAMES.index(name)] = lo if name in ("k", "w0") else min(max(0.0, lo), hi)
+    return g
 
 
 # --------------------------------------------------------------------------------------------

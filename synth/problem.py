@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import re
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
@@ -26,6 +27,20 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from .errors import InputError
+
+
+class _SafeLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that also reads ``1e3`` as a number (YAML 1.2; PyYAML's 1.1 rules
+    need ``1.0e+3`` and would turn ``k: 1e3`` into the string ``'1e3'``)."""
+
+
+_SafeLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float", re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"), list("-+0123456789"))
+
+
+def _safe_load(text: str) -> Any:
+    return yaml.load(text, Loader=_SafeLoader)  # noqa: S506 - a SafeLoader subclass
+
 
 GAIN_NAMES: tuple[str, ...] = ("k", "w0", "m_m_ff", "b_m_ff", "m_s_ff", "b_s_ff", "b_c")
 """The seven controller parameters, in the order every table and Parquet file uses."""
@@ -431,7 +446,7 @@ def _read(source: str | Path | dict[str, Any]) -> tuple[dict[str, Any], str | No
     if "\x00" in text:
         raise InputError(f"{path}: not a text file (expected UTF-8 YAML)")
     try:
-        data = yaml.safe_load(text)
+        data = _safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
@@ -452,7 +467,7 @@ def _apply_override(raw: dict[str, Any], item: str) -> None:
     if not all(keys):
         raise InputError(f"--set {item}: must be dotted.path=value")
     try:
-        value = yaml.safe_load(text)
+        value = _safe_load(text)
     except yaml.YAMLError:
         raise InputError(f"--set {path}: cannot parse value {text!r}") from None
     node: Any = raw
@@ -490,14 +505,15 @@ def _fmt(value: Any) -> str:
 
 def _sentence(exc: ValidationError) -> str:
     """The first validation error as one sentence: ``field: must be ..., got ...``."""
-    err = exc.errors(include_url=False)[0]
+    err = _pick_error(exc.errors(include_url=False))
     loc = ".".join(str(p) for p in err["loc"] if not (isinstance(p, str) and ("[" in p or p in {"float", "list[float]", "constrained-float", "list[constrained-float]"})))
     typ, ctx, got = err["type"], err.get("ctx", {}) or {}, err.get("input")
     if typ == "missing":
         return f"{loc}: required"
     if typ == "extra_forbidden":
         parent = loc.rsplit(".", 1)[0] if "." in loc else "the top level"
-        return f"{loc}: unknown key in {parent}"
+        allowed = _allowed_keys(tuple(err["loc"][:-1]))
+        return f"{loc}: unknown key in {parent}" + (f" (allowed: {', '.join(allowed)})" if allowed else "")
     if typ in ("greater_than_equal", "greater_than", "less_than_equal", "less_than"):
         op = {"greater_than_equal": ">=", "greater_than": ">", "less_than_equal": "<=", "less_than": "<"}[typ]
         bound = next(iter(ctx.values()))
@@ -524,6 +540,50 @@ def _sentence(exc: ValidationError) -> str:
         return f"{loc}: {msg}" if loc else msg
     msg = err["msg"][0].lower() + err["msg"][1:]
     return f"{loc}: {msg}, got {_fmt(got)}" if loc else msg
+
+
+def _pick_error(errs: list[Any]) -> Any:
+    """The error to report: an unknown key first (a typo also makes the real key "missing"),
+    and for a list given where a number or ``[lo, hi]`` is allowed, the list branch's error."""
+    for e in errs:
+        if e["type"] == "extra_forbidden":
+            return e
+    first = errs[0]
+    if isinstance(first.get("input"), list):
+        for e in errs[1:]:
+            if any(isinstance(p, str) and p.startswith("list[") for p in e["loc"]):
+                return e
+    return first
+
+
+def _allowed_keys(loc: tuple[Any, ...]) -> list[str] | None:
+    """The keys the model at ``loc`` (a pydantic error location) accepts, or None."""
+    from typing import get_args, get_origin
+
+    def model_in(ann: Any) -> Any:
+        if isinstance(ann, type) and issubclass(ann, BaseModel):
+            return ann
+        if get_origin(ann) is list:
+            return ann
+        for arg in get_args(ann):
+            found = model_in(arg)
+            if found is not None:
+                return found
+        return None
+
+    node: Any = Problem
+    for part in loc:
+        if isinstance(part, int):
+            node = model_in(get_args(node)[0]) if get_origin(node) is list and get_args(node) else None
+        elif isinstance(node, type) and issubclass(node, BaseModel) and part in node.model_fields:
+            node = model_in(node.model_fields[part].annotation)
+        else:
+            node = None
+        if node is None:
+            return None
+    if isinstance(node, type) and issubclass(node, BaseModel):
+        return [k for k in node.model_fields if k != "source"]
+    return None
 
 
 def _mid(v: float | list[float]) -> float:

@@ -15,7 +15,8 @@ The hand is a passive impedance between ``x_d`` and the master; the force it app
 
     f_h = k_h (x_d - x_m) + b_h (\\dot x_d - \\dot x_m) - m_h \\ddot x_m .
 
-Motions (``operator.motion``): ``sine`` (``offset + amplitude·sin(2π f t + phase)``), ``ramp``
+Motions (``operator.motion``): ``sine`` (``offset + amplitude·sin(2π f t + phase)``, optionally
+faded in over ``ramp_in_s``), ``ramp``
 (from ``offset`` to ``offset + amplitude`` in ``ramp_s`` starting at ``start_s``), ``steps``
 (through ``levels`` every ``period_s``, each change a ramp of ``rise_s``), ``file`` (a CSV or
 ``.npy`` of two columns ``t, x_d``, linearly interpolated and held at its ends) and ``hold``
@@ -60,13 +61,17 @@ class _Model(BaseModel):
 
 
 class Sine(_Model):
-    """``x_d = offset + amplitude·sin(2π·frequency_hz·t + phase_rad)`` (m)."""
+    """``x_d = offset + amplitude·sin(2π·frequency_hz·t + phase_rad)`` (m).
+
+    ``ramp_in_s`` > 0 fades the amplitude in with a smooth step over that time (no start-up jolt).
+    """
 
     motion: Literal["sine"] = "sine"
     amplitude: Finite = 0.02
     frequency_hz: Positive = 0.5
     offset: Finite = 0.0
     phase_rad: Finite = 0.0
+    ramp_in_s: NonNeg = 0.0
 
 
 class Ramp(_Model):
@@ -133,7 +138,10 @@ class Spring(_Model):
 
 
 class Contact(_Model):
-    """A unilateral wall occupying ``x_s > position``: ``f_e = k (x_s - position) + b ẋ_s`` inside."""
+    """A unilateral wall occupying ``x_s > position``: ``f_e = k (x_s - position) + b ẋ_s`` inside.
+
+    A linear (Kelvin–Voigt) contact: its damper may pull briefly while the slave leaves the wall.
+    """
 
     type: Literal["contact"]
     position: Finite = 0.0
@@ -318,7 +326,11 @@ def intended_motion(op: Sine | Ramp | Steps | File | Hold, t: NDArray[np.float64
     """
     t = np.asarray(t, dtype=float)
     if isinstance(op, Sine):
-        return op.offset + op.amplitude * np.sin(2 * math.pi * op.frequency_hz * t + op.phase_rad)
+        env = 1.0
+        if op.ramp_in_s > 0:
+            u = np.clip(t / op.ramp_in_s, 0.0, 1.0)
+            env = u * u * (3.0 - 2.0 * u)
+        return op.offset + env * op.amplitude * np.sin(2 * math.pi * op.frequency_hz * t + op.phase_rad)
     if isinstance(op, Ramp):
         return op.offset + op.amplitude * np.clip((t - op.start_s) / op.ramp_s, 0.0, 1.0)
     if isinstance(op, Steps):

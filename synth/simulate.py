@@ -30,9 +30,17 @@ Integration is fixed-step, ``h`` at most 0.25 ms (smaller for stiff contacts), s
 steps per control period; the linear part of each step is discretised exactly (one matrix
 exponential per environment mode) and the loop is compiled (:mod:`synth.sim_kernel`).
 
+Modelling choices: ``sampling`` needs ``controller.rate_hz`` (a problem without it runs the
+continuous controller, quantisation and friction still apply); ``controller.delay_s`` delays the
+held forces by a whole number of plant steps; the hand's mass rides on the master and the
+environment's on the slave; a robust box is simulated at its nominal (centre) plant; gravity is
+compensated exactly, so it only shows in the controller forces.
+
 Public functions: :func:`simulate` (the API of DESIGN.md §4), :func:`run` (a validated
 scenario on a joint), :func:`experiment_traces` (the paper's two experiments with and without
-compensation) and :func:`verification_metrics` (``verification.simulation`` of ``solve``).
+compensation), :func:`probe_traces` (the free-space motion under a stiff grip, for the felt
+inertia and friction), :func:`witness_trace` (an unstable design closed by its witness) and
+:func:`verification_metrics` (``verification.simulation`` of ``solve``).
 """
 
 from __future__ import annotations
@@ -268,15 +276,19 @@ def verification_metrics(problem: Problem, joint: Joint, gains: Gains) -> dict[s
     Returns
     -------
     dict
-        JSON-serialisable; every float finite (undefined values are None).
+        JSON-serialisable; every float finite (undefined values are None).  A robust box is
+        simulated at its nominal (centre) plant.  ``{"skipped": reason}`` when an arm is
+        massless.
     """
     from .sim_metrics import summarise
 
     t0 = time.perf_counter()
+    m_m, _, m_s, _ = joint.robot.nominal()
+    if m_m <= 0 or m_s <= 0:
+        return {"skipped": "the simulation needs master and slave masses > 0 (a massless arm has no dynamics to integrate)"}
     g = resolve_gains(gains, joint)
     traces = experiment_traces(problem, joint, g)
     probes = probe_traces(joint, g, resolve_scenario(problem, joint, "free-space"))
-    m_s = joint.robot.nominal()[2]
     out = summarise(traces, m_s, probes)
     out["runtime_s"] = time.perf_counter() - t0
     return _jsonable(out)
@@ -387,14 +399,18 @@ def resolve_scenario(problem: Problem, joint: Joint, scenario: Any) -> ScenarioS
         return scenario
     base = Path(problem.source).parent if problem.source else None
     defined = list(joint.scenarios or [])
+    where = "scenarios"
+    names = [j.name for j in problem.joints or []]
+    if len(names) > 1 and defined and defined != list(problem.scenarios) and joint.name in names:
+        where = f"joints.{names.index(joint.name)}.scenarios"
     if isinstance(scenario, dict):
         return parse_scenario(scenario, "scenario", base)
     if scenario is None:
-        return parse_scenario(defined[0], "scenarios.0", base) if defined else builtin("rubber-band")
+        return parse_scenario(defined[0], f"{where}.0", base) if defined else builtin("rubber-band")
     if isinstance(scenario, str):
         for i, s in enumerate(defined):
             if s.name == scenario:
-                return parse_scenario(s, f"scenarios.{i}", base)
+                return parse_scenario(s, f"{where}.{i}", base)
         from .scenario import BUILTIN
 
         if scenario in BUILTIN:

@@ -32,11 +32,12 @@ import math
 import os
 import signal
 import socket
+import sys
 import threading
 import time
 import uuid
-from datetime import datetime, timezone
 from dataclasses import dataclass, field
+from datetime import datetime, timezone
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable
 
@@ -71,9 +72,10 @@ def worker_cache() -> dict[str, Any]:
     return cache
 
 
-def _init_local_worker() -> None:
-    """ProcessPoolExecutor initializer: the driver handles Ctrl-C; warm the imports."""
+def _init_local_worker(driver_pid: int) -> None:
+    """ProcessPoolExecutor initializer: the driver handles Ctrl-C; exit with the driver; warm imports."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threading.Thread(target=_exit_with, args=(driver_pid,), daemon=True, name="synth-sweep-watchdog").start()
     import synth.design  # noqa: F401
 
     try:
@@ -81,6 +83,28 @@ def _init_local_worker() -> None:
     except ImportError:
         pass
     worker_cache()
+
+
+def _exit_with(pid: int) -> None:
+    """Leave as soon as process ``pid`` has gone (a killed driver must not leave workers behind).
+
+    A forkserver's children are not the driver's, so they get no SIGHUP or EOF when it dies.
+    """
+    try:
+        import select
+
+        fd = os.pidfd_open(pid)  # Linux >= 5.3: readable once the process has exited
+        select.select([fd], [], [])
+    except (AttributeError, OSError):
+        while True:
+            time.sleep(1.0)
+            try:
+                os.kill(pid, 0)
+            except ProcessLookupError:
+                break
+            except PermissionError:
+                continue
+    os._exit(0)
 
 
 def solve_point(task: dict[str, Any]) -> list[dict[str, Any]]:
@@ -172,7 +196,8 @@ class _Local:
         except ValueError:
             ctx = mp.get_context("spawn")
         self.slots, self.method = workers, method
-        self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_local_worker)
+        self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_local_worker,
+                                        initargs=(os.getpid(),))
         self.where = f"{workers} local worker process{'es' if workers != 1 else ''}"
 
     def submit(self, task: dict[str, Any], key: str) -> Any:
@@ -313,6 +338,15 @@ def run_sweep(sweep: Sweep | str | Path, out_dir: Path | str | None = None, work
         raise InputError(f"--workers: must be >= 0 (0 solves in this process), got {workers}")
     run_id = uuid.uuid4().hex
     store = Store(out, sweep.name, run_id)
+    store.lock()
+    try:
+        return _run_locked(sweep, store, out, workers, scheduler, resume, progress)
+    finally:
+        store.unlock()
+
+
+def _run_locked(sweep: Sweep, store: Store, out: Path, workers: int | None, scheduler: str | None, resume: bool,
+                progress: Callable[[int, int, int], None] | bool) -> SweepOutcome:
     meta = {"fingerprint": sweep.fingerprint(), "sweep": sweep.name, "base": str(sweep.base_path),
             "sweep_file": str(sweep.path) if sweep.path else None, "inputs": sweep.input_columns}
     reused = dropped = 0
@@ -348,7 +382,7 @@ def run_sweep(sweep: Sweep | str | Path, out_dir: Path | str | None = None, work
         try:
             if bar is not None:
                 bar.start()
-            _drive(sweep, todo, executor, store, run_id, reused, callback, counter)
+            _drive(sweep, todo, executor, store, store.run_id, reused, callback, counter)
         except KeyboardInterrupt:
             interrupted = True
         finally:
@@ -368,12 +402,14 @@ def _drive(sweep: Sweep, todo: list[Point], executor: Any, store: Store, run_id:
     total = len(sweep.points)
     done = failed = 0
 
+    kinds = sweep.column_kinds()
+
     def save(pairs: list[tuple[Point, list[dict[str, Any]]]]) -> None:
         nonlocal done, failed
         rows = []
         stamp = datetime.now(timezone.utc)
         for point, res in pairs:
-            inputs = {k: (v if not isinstance(v, (list, dict)) else json.dumps(v)) for k, v in point.inputs.items()}
+            inputs = {k: sweep.column_value(kinds[k], v) for k, v in point.inputs.items()}
             for r in res:
                 rows.append({"point": point.index, "point_key": point.key, **inputs, **r,
                              "run_id": run_id, "finished_at": stamp})
@@ -551,23 +587,23 @@ def run_cli(args: Any) -> int:
         console().print(f"[bold]synth sweep[/] {sweep.name}: {len(sweep.points)} points × {len(sweep.joints)} "
                         f"joint{'s' if len(sweep.joints) != 1 else ''} of {sweep.base_path.name}, method {sweep.spec.method}")
     outcome = run_sweep(sweep, out, workers=args.workers, scheduler=args.scheduler, resume=args.resume, progress=True)
+    if outcome.interrupted:  # be quick: no figures, no table
+        info = summary(outcome)
+        if args.json:
+            sys.stdout.write(json.dumps(info, indent=2, allow_nan=False) + "\n")
+        saved = int(outcome.frame["point_key"].nunique()) if len(outcome.frame) else 0
+        sys.stderr.write(f"interrupted: {saved} of {len(sweep.points)} points are saved in {outcome.parquet}; "
+                         "run again with --resume to finish\n")
+        raise KeyboardInterrupt
     figures = summary_figures(outcome.frame, out, name=sweep.name, inputs=sweep.input_columns) if len(outcome.frame) else []
     outcome = SweepOutcome(**{**outcome.__dict__, "figures": figures})
     info = summary(outcome)
     if args.json:
-        import sys
-
         sys.stdout.write(json.dumps(info, indent=2, allow_nan=False) + "\n")
     else:
         from .sweep_plots import summary_table
 
         summary_table(outcome.frame, info)
-    if outcome.interrupted:
-        import sys
-
-        sys.stderr.write(f"interrupted: {info['rows']} rows of {len(sweep.points)} points saved in {outcome.parquet}; "
-                         "run again with --resume to finish\n")
-        raise KeyboardInterrupt
     return 0
 
 

@@ -35,7 +35,7 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
@@ -44,11 +44,14 @@ from .errors import InputError
 from .problem import _fmt, _sentence, load_problem
 
 Finite = Annotated[float, Field(strict=True, allow_inf_nan=False)]
-Scalar = Union[bool, int, float, str]
-Value = Union[Scalar, list[Any]]
 DottedPath = Annotated[str, Field(pattern=r"^[A-Za-z0-9_]+(\.[A-Za-z0-9_]+)*$")]
 
 MAX_POINTS = 1_000_000
+RESERVED_COLUMNS = frozenset({"point", "point_key", "joint", "k", "w0", "m_m_ff", "b_m_ff", "m_s_ff", "b_s_ff", "b_c",
+                              "objective", "inertia_cancellation", "absolutely_stable", "min_eta",
+                              "worst_frequency_rad_s", "certificate", "status", "error", "t_point_s", "t_solve_s",
+                              "t_certify_s", "t_cpu_s", "worker", "run_id", "finished_at"})
+"""Result columns of the Parquet table; a swept path may not take one of these names."""
 
 
 class _Model(BaseModel):
@@ -116,9 +119,19 @@ class SweepFile(_Model):
     base: str
     method: Literal["optimize", "paper-rules"] = "optimize"
     simulate: bool = False
-    set: dict[DottedPath, Value] = Field(default_factory=dict)
-    grid: dict[DottedPath, Annotated[list[Value], Field(min_length=1)]] | None = None
+    set: dict[DottedPath, Any] = Field(default_factory=dict)
+    grid: dict[DottedPath, Annotated[list[Any], Field(min_length=1)]] | None = None
     samples: Samples | None = None
+
+    @field_validator("set", "grid")
+    @classmethod
+    def _values(cls, v: dict[str, Any] | None, info: Any) -> dict[str, Any] | None:
+        for path, values in (v or {}).items():
+            for value in (values if info.field_name == "grid" else [values]):
+                bad = _bad_value(value)
+                if bad:
+                    raise ValueError(f"{path}: {bad}")
+        return v
 
     @model_validator(mode="after")
     def _one_kind(self) -> "SweepFile":
@@ -131,6 +144,11 @@ class SweepFile(_Model):
             if size > MAX_POINTS:
                 raise ValueError(f"grid: the product has {size} points, at most {MAX_POINTS} are allowed")
         paths = list(self.grid or self.samples.ranges)  # type: ignore[union-attr]
+        taken = [p for p in paths if p in RESERVED_COLUMNS]
+        if taken:
+            section = "grid" if self.grid is not None else "samples.ranges"
+            raise ValueError(f"{section}: {taken[0]} would clash with the result column {taken[0]}; sweep the "
+                             f"fields inside it instead (e.g. {taken[0]}.…)")
         clash = sorted(set(paths) & set(self.set))
         if clash:
             raise ValueError(f"set: {clash[0]} is also swept; a path is either fixed or swept")
@@ -191,6 +209,29 @@ class Sweep:
         """The dotted paths that vary, in file order."""
         return list(self.spec.grid or self.spec.samples.ranges)  # type: ignore[union-attr]
 
+    def column_kinds(self) -> dict[str, str]:
+        """How each swept input is stored: ``float``, ``int``, ``bool``, ``str`` or ``yaml`` (text).
+
+        A column of one kind keeps it (ints and floats together are ``float``); anything mixed or
+        structured (a list, a ``[lo, hi]`` range) is stored as its YAML text.
+        """
+        if self.spec.samples is not None:
+            return dict.fromkeys(self.spec.samples.ranges, "float")
+        out = {}
+        for path, values in (self.spec.grid or {}).items():
+            kinds = {"bool" if isinstance(v, bool) else "int" if isinstance(v, int) else
+                     "float" if isinstance(v, float) else "str" if isinstance(v, str) else "yaml" for v in values}
+            out[path] = kinds.pop() if len(kinds) == 1 else "float" if kinds == {"int", "float"} else "yaml"
+        return out
+
+    def column_value(self, kind: str, value: Any) -> Any:
+        """``value`` as stored in a column of ``kind`` (see :meth:`column_kinds`)."""
+        if kind == "float":
+            return float(value)
+        if kind == "yaml":
+            return format_value(value)
+        return value
+
     def overrides(self, point: Point) -> list[str]:
         """The ``path=value`` strings of ``point`` (fixed ``set`` values first)."""
         fixed = {**self.spec.set, **point.inputs}
@@ -200,6 +241,21 @@ class Sweep:
         """What must not change for ``--resume`` to reuse saved points."""
         return {"base_sha256": self.base_sha256, "method": self.spec.method, "simulate": self.spec.simulate,
                 "set": {k: self.spec.set[k] for k in sorted(self.spec.set)}}
+
+
+def _bad_value(value: Any) -> str | None:
+    """Why ``value`` cannot be a problem value (None when it can): null, NaN, inf, or odd types."""
+    if value is None:
+        return "null is not a value (give a number, string, list or mapping)"
+    if isinstance(value, float) and not math.isfinite(value):
+        return f"values must be finite, got {value}"
+    if isinstance(value, (list, tuple)):
+        return next((b for b in map(_bad_value, value) if b), None)
+    if isinstance(value, dict):
+        return next((b for b in map(_bad_value, value.values()) if b), None)
+    if not isinstance(value, (bool, int, float, str)):
+        return f"cannot use a {type(value).__name__} as a value"
+    return None
 
 
 def format_value(value: Any) -> str:
@@ -227,10 +283,13 @@ def load_sweep(source: str | Path) -> Sweep:
     """
     path = Path(source)
     raw = _read_yaml(path)
+    if "base" not in raw and ("robot" in raw or "joints" in raw):
+        raise InputError(f"base: required; {path} looks like a problem file (a sweep file names its problem "
+                         "under base: and adds grid: or samples:)")
     try:
         spec = SweepFile.model_validate(raw)
     except ValidationError as exc:
-        raise InputError(_sentence(exc)) from None
+        raise InputError(_sweep_sentence(exc)) from None
     base_path = Path(spec.base).expanduser()
     if not base_path.is_absolute():
         base_path = path.parent / base_path
@@ -243,6 +302,19 @@ def load_sweep(source: str | Path) -> Sweep:
     sweep = Sweep(spec, path, base_path, base_raw, digest, points, ())
     first = _check_first(sweep)
     return Sweep(spec, path, base_path, base_raw, digest, points, tuple(j.name for j in first.joints or []))
+
+
+def _sweep_sentence(exc: ValidationError) -> str:
+    """Like :func:`synth.problem._sentence`, but an unknown key lists the sweep file's own keys."""
+    extra = next((e for e in exc.errors(include_url=False) if e["type"] == "extra_forbidden"), None)
+    if extra is None:
+        return _sentence(exc)
+    loc = tuple(extra["loc"])
+    model: type[BaseModel] = SweepFile
+    if loc[:1] == ("samples",):
+        model = RangeSpec if len(loc) > 3 and loc[1] == "ranges" else Samples
+    parent = ".".join(map(str, loc[:-1])) or "the top level"
+    return f"{'.'.join(map(str, loc))}: unknown key in {parent} (allowed: {', '.join(model.model_fields)})"
 
 
 def _read_yaml(path: Path, what: str = "sweep") -> dict[str, Any]:
@@ -313,8 +385,9 @@ def _check_first(sweep: Sweep) -> Any:
     except InputError as exc:
         msg = str(exc).removeprefix("--set ")
         fields = [*((f"set.{p}", p) for p in sweep.spec.set), *((f"{section}.{p}", p) for p in point.inputs)]
+        where = msg.split(":", 1)[0]  # the problem field the sentence names
         for field, p in sorted(fields, key=lambda fp: -len(fp[1])):
-            if msg == p or msg.startswith(p + ":") or msg.startswith(p + "."):
+            if where == p or p.startswith(where + ".") or where.startswith(p + "."):
                 value = {**sweep.spec.set, **point.inputs}[p]
                 raise InputError(f"{field}: the base problem rejects {p}={format_value(value)} ({msg})") from None
         raise InputError(f"{section}: the first point {point.inputs} gives an invalid problem ({msg})") from None

@@ -18,6 +18,7 @@ import shutil
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from .errors import InputError
 from .problem import GAIN_NAMES
 from .sweep_spec import Sweep
 
@@ -55,6 +56,32 @@ class Store:
             return json.loads(self.manifest.read_text(encoding="utf-8"))["fingerprint"]
         return None
 
+    def lock(self) -> None:
+        """Hold ``DIR/.<name>.lock`` for the life of this process (the kernel drops it on any exit).
+
+        Raises
+        ------
+        InputError
+            When another sweep is writing the same results.
+        """
+        import fcntl
+
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        path = self.out_dir / f".{self.name}.lock"
+        self._lock = open(path, "a+b")  # noqa: SIM115 - held open on purpose
+        try:
+            fcntl.flock(self._lock.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            self._lock.close()
+            raise InputError(f"--out: another sweep is writing {self.name} in {self.out_dir}; wait for it to "
+                             "finish or choose another --out") from None
+
+    def unlock(self) -> None:
+        lock = getattr(self, "_lock", None)
+        if lock is not None:
+            lock.close()
+            self._lock = None
+
     def begin(self, meta: dict[str, Any]) -> None:
         self.meta = meta
         self.parts.mkdir(parents=True, exist_ok=True)
@@ -89,6 +116,7 @@ class Store:
         if not rows:
             return
         self._seq += 1
+        self.parts.mkdir(parents=True, exist_ok=True)
         path = self.parts / f"part-{self.run_id[:12]}-{self._seq:07d}.parquet"
         table = pa.Table.from_pylist(rows)
         tmp = path.with_name(f".{path.name}.tmp")

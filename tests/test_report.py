@@ -434,9 +434,8 @@ def test_figures_a_result_links_are_embedded(result: Path, tmp_path: Path) -> No
     """A result may link PNGs (e.g. a sweep's summary plots): they are embedded, bytes unchanged."""
     import base64
 
-    png = (ROOT / "tests" / "data" / "x.png") if False else None
-    from matplotlib.figure import Figure
     from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
     fig = Figure(figsize=(2, 1))
     FigureCanvasAgg(fig)
@@ -451,3 +450,15 @@ def test_figures_a_result_links_are_embedded(result: Path, tmp_path: Path) -> No
     write_report(path, "html", tmp_path / "r.html")
     page = (tmp_path / "r.html").read_text()
     assert base64.b64encode(png.read_bytes()).decode() in page and "Linked figures" in page
+
+
+def test_gains_without_a_passing_certificate_are_not_a_design(result: Path, tmp_path: Path) -> None:
+    data = json.loads(result.read_text())
+    data["problem_file"] = str(PROBLEM)
+    del data["joints"][0]["verification"]
+    path = tmp_path / "result.json"
+    path.write_text(json.dumps(data))
+    write_report(path, "json", tmp_path / "r.json")
+    j = json.loads((tmp_path / "r.json").read_text())["joints"][0]
+    assert j["verified"] is False and j["gains"] is None and j["discrete"] is None
+    assert "no passing verification" in j["reason"] and [d["key"] for d in j["designs"]] == ["paper_rules", "no_feedforward"]

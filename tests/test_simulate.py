@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,9 +16,12 @@ from synth.model import Gains, TwoPort, joint_gains, nominal_plant, plants, two_
 from synth.problem import load_problem
 from synth.scenario import intended_motion, parse_scenario
 from synth.sim_metrics import impedance_at
-from synth.simulate import (experiment_traces, resolve_gains, run, simulate, verification_metrics,
+from synth.simulate import (experiment_traces, resolve_gains, simulate, verification_metrics,
                             witness_trace)
 
+ROOT = Path(__file__).resolve().parents[1]
+DAVINCI = str(ROOT / "problems" / "davinci_psm.yaml")
+PAPER = str(ROOT / "problems" / "paper_example.yaml")
 LINEAR = {"friction": False, "quantization": False, "sampling": False}
 SAMPLED = {"friction": False, "quantization": False, "sampling": True}
 
@@ -54,7 +58,7 @@ def model_zt(tp: TwoPort, f_hz: float, env: dict | None) -> complex:
                                  {"stiffness": 1000.0, "damping": 2.0, "mass": 0.1}])
 @pytest.mark.parametrize("m_s_ff", [0.0, 0.5])
 def test_continuous_linear_run_is_z_t(env: dict | None, m_s_ff: float) -> None:
-    p = load_problem("problems/paper_example.yaml")
+    p = load_problem(PAPER)
     j = p.joints[0]
     g = joint_gains(j, m_s_ff=m_s_ff, b_c=1.0)
     tr = simulate(p, g, sine(1.0, env or "none", LINEAR))
@@ -65,7 +69,7 @@ def test_continuous_linear_run_is_z_t(env: dict | None, m_s_ff: float) -> None:
 
 
 def test_sampled_linear_run_is_the_delay_model() -> None:
-    p = load_problem("problems/davinci_psm.yaml")
+    p = load_problem(DAVINCI)
     j = p.joints[0]
     env = {"stiffness": 300.0, "damping": 2.0}
     g = joint_gains(j, m_s_ff=0.05)
@@ -82,7 +86,7 @@ def test_sampled_linear_run_is_the_delay_model() -> None:
 
 
 def test_trace_shapes_and_units() -> None:
-    p = load_problem("problems/davinci_psm.yaml")
+    p = load_problem(DAVINCI)
     tr = simulate(p, None, "rubber-band")
     n = tr.t.size
     assert n == round(6.0 / tr.info["h_s"])
@@ -128,7 +132,7 @@ def test_friction_compensation_level_scales_the_cancelled_share() -> None:
 
 
 def test_experiment_traces_pairs() -> None:
-    p = load_problem("problems/davinci_psm.yaml")
+    p = load_problem(DAVINCI)
     out = experiment_traces(p, None, {"m_s_ff": 0.05})
     assert set(out) == {"rubber-band", "free-space"}
     for pair in out.values():
@@ -142,7 +146,7 @@ def test_experiment_traces_pairs() -> None:
 
 
 def test_unstable_gains_show_energy_growth() -> None:
-    p = load_problem("problems/davinci_psm.yaml")
+    p = load_problem(DAVINCI)
     j = p.joints[0]
     stable, unstable = joint_gains(j, m_s_ff=0.05), joint_gains(j, m_s_ff=0.5)
     assert not certify_box(plants(j), unstable, j.controller.tau).absolutely_stable
@@ -154,7 +158,7 @@ def test_unstable_gains_show_energy_growth() -> None:
 def test_witness_trace_grows_at_the_predicted_rate() -> None:
     from synth.witness import find_witness
 
-    p = load_problem("problems/davinci_psm.yaml")
+    p = load_problem(DAVINCI)
     j = p.joints[0]
     g = joint_gains(j, m_s_ff=0.3)
     verdict = certify_box(plants(j), g, j.controller.tau)
@@ -169,7 +173,7 @@ def test_witness_trace_grows_at_the_predicted_rate() -> None:
 
 
 def test_contact_and_rubber_band_are_unilateral() -> None:
-    p = load_problem("problems/paper_example.yaml")
+    p = load_problem(PAPER)
     wall = simulate(p, None, sine(0.5, {"type": "contact", "position": 0.005, "stiffness": 5000.0, "damping": 5.0},
                                   LINEAR, duration=4.0))
     out = wall.x_s < 0.005
@@ -215,10 +219,10 @@ def test_motions(tmp_path) -> None:
     ({"operator": {"motion": "file", "path": "nope.csv"}}, "scenarios.0.operator.path: no such trajectory file"),
 ])
 def test_scenario_errors_name_the_field(change: dict, message: str) -> None:
-    raw = load_problem("problems/davinci_psm.yaml").model_dump(exclude_none=True)
+    raw = load_problem(DAVINCI).model_dump(exclude_none=True)
     raw = {k: v for k, v in raw.items() if k not in ("joints", "source")}
-    raw.update(robot=load_problem("problems/davinci_psm.yaml").joints[0].robot.model_dump(),
-               controller=load_problem("problems/davinci_psm.yaml").joints[0].controller.model_dump(exclude_none=True))
+    raw.update(robot=load_problem(DAVINCI).joints[0].robot.model_dump(),
+               controller=load_problem(DAVINCI).joints[0].controller.model_dump(exclude_none=True))
     raw["scenarios"] = [{"name": "x", **change}]
     p = load_problem(raw)
     with pytest.raises(InputError) as err:
@@ -228,7 +232,7 @@ def test_scenario_errors_name_the_field(change: dict, message: str) -> None:
 
 
 def test_gains_sources(tmp_path) -> None:
-    p = load_problem("problems/davinci_psm.yaml")
+    p = load_problem(DAVINCI)
     j = p.joints[0]
     assert resolve_gains(None, j) == joint_gains(j)
     assert resolve_gains({"m_s_ff": 0.1}, j) == joint_gains(j, m_s_ff=0.1)
@@ -248,7 +252,7 @@ def test_gains_sources(tmp_path) -> None:
 def test_package_api_is_callable_after_the_module_import() -> None:
     import synth.simulate  # noqa: F401  (rebinds synth.simulate to the module)
 
-    tr = synth.simulate("problems/davinci_psm.yaml", None, scenario="free-space")
+    tr = synth.simulate(DAVINCI, None, scenario="free-space")
     assert tr.scenario.name == "free-space" and tr.info["compensated"]
 
 
@@ -256,7 +260,7 @@ def test_cli_writes_traces_and_figures(tmp_path, capsys) -> None:
     from synth.cli import main
 
     out = tmp_path / "sim"
-    code = main(["simulate", "problems/davinci_psm.yaml", "--scenario", "free-space", "--out", str(out), "--json",
+    code = main(["simulate", DAVINCI, "--scenario", "free-space", "--out", str(out), "--json",
                  "--set", "controller.gains.m_s_ff=0.3", "--witness"])
     assert code == 0
     data = json.loads(capsys.readouterr().out)
@@ -267,5 +271,112 @@ def test_cli_writes_traces_and_figures(tmp_path, capsys) -> None:
     with np.load(out / "free-space.npz") as z:
         assert z["f_h"].shape == z["t"].shape
     assert data["witness"][0]["absolutely_stable"] is False
-    assert main(["simulate", "problems/davinci_psm.yaml", "--scenario", "nope", "--out", str(out)]) == 2
+    assert main(["simulate", DAVINCI, "--scenario", "nope", "--out", str(out)]) == 2
     assert "--scenario: must be one of" in capsys.readouterr().err
+
+
+def test_gravity_is_compensated_exactly() -> None:
+    raw = paper_plant()
+    base = simulate(load_problem(raw), None, "free-space")
+    raw["robot"]["slave"]["gravity"] = 4.0
+    raw["robot"]["master"]["gravity"] = -1.5
+    heavy = simulate(load_problem(raw), None, "free-space")
+    assert np.allclose(heavy.x_s, base.x_s, atol=1e-12) and np.allclose(heavy.f_h, base.f_h, atol=1e-9)
+    assert heavy.f_cs.mean() == pytest.approx(base.f_cs.mean() + 4.0, abs=1e-6)  # the controller carries it
+
+
+def test_transport_delay_adds_to_the_hold() -> None:
+    raw = paper_plant(m_s_ff=0.0)
+    raw["controller"]["delay_s"] = 0.002
+    p = load_problem(raw)
+    j = p.joints[0]
+    env = {"stiffness": 300.0, "damping": 2.0}
+    tr = simulate(p, None, sine(5.0, env, SAMPLED, duration=3.0))
+    assert tr.info["h_s"] == pytest.approx(2.5e-4)
+    z = impedance_at(tr, 5.0)
+    assert two_port(j, joint_gains(j)).tau == pytest.approx(0.0025)
+    assert abs(z / model_zt(two_port(j, joint_gains(j)), 5.0, env) - 1) < 0.03
+    assert abs(z / model_zt(TwoPort(nominal_plant(j), joint_gains(j), 0.0005), 5.0, env) - 1) > 0.03
+
+
+def test_python_loop_matches_the_compiled_one() -> None:
+    from synth import sim_kernel as K
+    from synth.simulate import _setup, resolve_scenario
+
+    if not K.COMPILED:
+        pytest.skip("numba not installed: the loop already runs as Python")
+    p = load_problem(paper_plant())
+    j = p.joints[0]
+    spec = resolve_scenario(p, j, "free-space").model_copy(update={"duration_s": 0.05})
+    st = _setup(j, joint_gains(j), spec)
+    t = np.arange(st["n_steps"] + 1) * st["h"]
+    xd = intended_motion(spec.operator, t)
+    args = (st["ad"], st["bd"], st["y"], st["lo"], st["hi"], xd, np.diff(xd) / st["h"], np.zeros(st["n"]),
+            st["n_sub"], st["sampled"], st["delay"], st["ctrl"], st["fr"], st["filt"])
+    a, b = np.zeros((st["n_steps"], K.N_COLUMNS)), np.zeros((st["n_steps"], K.N_COLUMNS))
+    K.loop(*args, a)
+    K._loop(*args, b)
+    assert np.allclose(a, b, rtol=1e-12, atol=1e-14)
+    m = np.random.default_rng(1).normal(size=(9, 9))
+    from scipy.linalg import expm
+
+    assert np.allclose(K.expm(m), expm(m), rtol=1e-11, atol=1e-12)
+
+
+def test_continuous_controller_with_friction_and_quantisation() -> None:
+    raw = paper_plant(rate_hz=None)
+    p = load_problem(raw)
+    tr = simulate(p, None, "free-space")
+    assert tr.info["sampled"] is False and tr.info["rate_hz"] is None
+    assert np.max(np.abs(tr.f_fs)) == pytest.approx(0.6, abs=1e-9)
+    vm = verification_metrics(p, p.joints[0], joint_gains(p.joints[0]))
+    assert vm["friction_cancelled"] > 0.9 and 0.65 < vm["inertia_cancelled"] < 0.85
+
+
+def test_sine_ramp_in_and_massless_arm() -> None:
+    spec = parse_scenario({"name": "s", "operator": {"motion": "sine", "amplitude": 0.01, "frequency_hz": 1.0,
+                                                     "ramp_in_s": 1.0}})
+    x = intended_motion(spec.operator, np.array([0.0, 0.25, 1.25]))
+    assert x[0] == 0 and 0 < x[1] < 0.005 and x[2] == pytest.approx(0.01)
+    raw = paper_plant(m_s_ff=0.0)
+    raw["robot"]["slave"]["mass"] = 0.0
+    p = load_problem(raw)
+    assert "skipped" in verification_metrics(p, p.joints[0], joint_gains(p.joints[0]))
+    with pytest.raises(InputError, match="robot.slave.mass"):
+        simulate(p, None, "free-space")
+
+
+def test_joint_scenario_errors_name_the_joint() -> None:
+    raw = {"name": "two", "environments": [{"stiffness": 100.0}],
+           "joints": [{"name": "a", "robot": {"master": {"mass": 0.2, "damping": 5.0}, "slave": {"mass": 0.7, "damping": 25.0}},
+                       "controller": {"gains": {"k": 500.0, "w0": 60.0}}},
+                      {"name": "b", "robot": {"master": {"mass": 0.2, "damping": 5.0}, "slave": {"mass": 0.7, "damping": 25.0}},
+                       "controller": {"gains": {"k": 500.0, "w0": 60.0}},
+                       "scenarios": [{"name": "x", "hand": {"mass": -0.1}}]}]}
+    p = load_problem(raw)
+    with pytest.raises(InputError, match=r"^joints\.1\.scenarios\.0\.hand\.mass: must be >= 0, got -0.1"):
+        simulate(p, None, "x", joint="b")
+    assert simulate(p, None, "free-space", joint="a").joint == "a"
+    with pytest.raises(InputError, match="joint: must be one of a, b"):
+        simulate(p, None, None, joint="c")
+
+
+def test_dahl_update_is_exact_and_bounded() -> None:
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from synth import sim_kernel as K
+
+    @settings(max_examples=200, deadline=None)
+    @given(f0=st.floats(-1.0, 1.0), a=st.floats(1e-9, 1e-3), b=st.floats(1e-9, 1e-3), sign=st.sampled_from([-1.0, 1.0]))
+    def check(f0: float, a: float, b: float, sign: float) -> None:
+        fc, sigma = 0.5, 2.0e4
+        f0 *= fc
+        two = K._dahl(K._dahl(f0, sign * a, fc, sigma), sign * b, fc, sigma)
+        one = K._dahl(f0, sign * (a + b), fc, sigma)
+        assert two == pytest.approx(one, abs=1e-12)  # the exact solution composes over displacements
+        assert abs(one) <= fc + 1e-15
+        # presliding: a small displacement from rest is a spring of stiffness sigma
+        assert K._dahl(0.0, sign * 1e-9, fc, sigma) == pytest.approx(sign * sigma * 1e-9, rel=1e-4)
+
+    check()

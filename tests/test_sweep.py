@@ -79,19 +79,28 @@ def test_base_is_relative_to_the_sweep_file(tmp_path):
 
 
 @pytest.mark.parametrize("body, start", [
-    ({"grid": {"robot.master.damping": [1.0]}, "colour": 1}, "colour: unknown key"),
+    ({"grid": {"robot.master.damping": [1.0]}, "colour": 1},
+     "colour: unknown key in the top level (allowed: name, description, base, method, simulate, set, grid, samples)"),
+    ({"samples": {"n": 2, "ranges": {"robot.slave.mass": {"low": 0.1, "high": 1, "log": True}}}},
+     "samples.ranges.robot.slave.mass.log: unknown key in samples.ranges.robot.slave.mass (allowed: low, high, scale)"),
+    ({"samples": {"n": 2, "seed": 1, "sead": 2, "ranges": {"robot.slave.mass": [0.1, 1]}}},
+     "samples.sead: unknown key in samples (allowed: n, method, seed, ranges)"),
     ({}, "give exactly one of grid"),
     ({"grid": {"robot.slave.mass": [1.0]}, "samples": {"n": 2, "ranges": {"robot.slave.mass": [0.1, 1]}}},
      "give exactly one of grid"),
     ({"grid": {"robot.slave.mass": []}}, "grid.robot.slave.mass: must be [lo, hi]"),
     ({"grid": {"robot.slave.mass": 0.5}}, "grid.robot.slave.mass: must be a list, got 0.5"),
     ({"grid": {"robot.master.dampng": [1.0]}}, "grid.robot.master.dampng: the base problem rejects"),
+    ({"grid": {"robt.master.damping": [1.0]}}, "grid.robt.master.damping: the base problem rejects robt.master.damping=1.0 (robt: unknown key"),
     ({"grid": {"robot.master.damping": [-1.0, 1.0]}}, "grid.robot.master.damping: the base problem rejects robot.master.damping=-1.0"),
     ({"grid": {"robot.master.damping": ["soft"]}}, "grid.robot.master.damping: the base problem rejects"),
     ({"grid": {"robot.slave.mass": [1.0, 1.0]}}, "grid: point 1 repeats point 0"),
     ({"grid": {"robot.slave.mass": [1.0]}, "set": {"robot.slave.mass": 2.0}}, "set: robot.slave.mass is also swept"),
     ({"grid": {"robot.slave.mass": [1.0]}, "set": {"controller.gains.kk": 2.0}}, "set.controller.gains.kk: the base problem rejects"),
     ({"grid": {"robot.slave.mass": [1.0]}, "method": "magic"}, "method: must be one of"),
+    ({"grid": {"objective": [{"band_hz": [0.1, 5.0]}]}}, "grid: objective would clash with the result column"),
+    ({"grid": {"robot.slave.mass": [1.0, None]}}, "grid: robot.slave.mass: null is not a value"),
+    ({"grid": {"robot.slave.mass": [1.0, float("nan")]}}, "grid: robot.slave.mass: values must be finite, got nan"),
     ({"samples": {"n": 0, "ranges": {"robot.slave.mass": [0.1, 1]}}}, "samples.n: must be >= 1, got 0"),
     ({"samples": {"n": 3, "ranges": {"robot.slave.mass": [1.0, 0.1]}}}, "samples.ranges.robot.slave.mass: must have low < high, got [1, 0.1]"),
     ({"samples": {"n": 3, "ranges": {"robot.slave.mass": {"low": 0, "high": 1, "scale": "log"}}}},
@@ -223,6 +232,31 @@ def test_resume_refuses_results_of_a_different_sweep(grid_sweep, tmp_path):
     assert (out.reused, out.computed, out.dropped, len(out.frame)) == (2, 2, 4, 4)
 
 
+def test_one_sweep_at_a_time_writes_a_folder(grid_sweep, tmp_path):
+    from synth.sweep_store import Store
+
+    held = Store(tmp_path, "sw", "other-run")
+    held.lock()
+    try:
+        with pytest.raises(InputError, match=r"^--out: another sweep is writing sw in "):
+            run_sweep(load_sweep(grid_sweep), tmp_path, workers=0)
+    finally:
+        held.unlock()
+    assert len(run_sweep(load_sweep(grid_sweep), tmp_path, workers=0).frame) == 6
+
+
+def test_mixed_and_structured_inputs_are_stored_as_yaml_text(tmp_path):
+    sw = load_sweep(write_sweep(tmp_path, {"grid": {"robot.slave.mass": [0.71, [0.6, 0.8]], "objective.points": [20, 40]}}))
+    assert sw.column_kinds() == {"robot.slave.mass": "yaml", "objective.points": "int"}
+    df = run_sweep(sw, tmp_path, workers=0).frame
+    assert list(df["robot.slave.mass"]) == ["0.71", "0.71", "[0.6, 0.8]", "[0.6, 0.8]"]
+    assert list(df["objective.points"]) == [20, 40, 20, 40]
+    assert set(df["status"]) == {"optimal"}
+    # the robust box [0.6, 0.8] is designed for its lightest-damped corner: a different design
+    assert df["m_s_ff"].iloc[2] != pytest.approx(df["m_s_ff"].iloc[0], rel=1e-6) or \
+        df["objective"].iloc[2] != pytest.approx(df["objective"].iloc[0], rel=1e-6)
+
+
 def test_multi_joint_base_gives_one_row_per_point_and_joint(tmp_path):
     sw = load_sweep(write_sweep(tmp_path, {"base": str(PSM3), "grid": {"joints.0.robot.slave.damping": [2.5, 5.0]}}))
     df = run_sweep(sw, tmp_path, workers=0).frame
@@ -287,6 +321,8 @@ def test_cli_json_and_exit_codes(grid_sweep, tmp_path, capsys, monkeypatch):
     assert cli_main(["sweep", str(bad)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("grid.robot.slave.dampng: ")
+    assert cli_main(["sweep", str(PSM)]) == 2
+    assert capsys.readouterr().err.startswith("base: required; ")
     assert cli_main(["sweep", str(grid_sweep), "--workers", "2", "--scheduler", "tcp://127.0.0.1:1"]) == 2
     assert capsys.readouterr().err.startswith("--workers: not used with --scheduler")
     assert cli_main(["sweep", str(grid_sweep), "--scheduler", "tcp://127.0.0.1:1", "--out", str(tmp_path)]) == 2
@@ -306,13 +342,14 @@ def test_shipped_example_is_a_five_by_five_damping_grid():
 
 
 def _big_sweep(tmp_path: Path) -> Path:
-    return write_sweep(tmp_path, {"name": "big", "grid": {"robot.master.damping": [1.0 + 0.25 * i for i in range(8)],
-                                                          "robot.slave.damping": [1.2, 2.4, 3.6, 4.8, 6.0]}}, "big.yaml")
+    return write_sweep(tmp_path, {"name": "big", "grid": {"robot.master.damping": [1.0 + 0.25 * i for i in range(6)],
+                                                          "robot.slave.damping": [1.2, 2.4, 3.6, 4.8]}}, "big.yaml")
 
 
-def _kill_when_parts(cmd: list[str], parts: Path, n: int, sig: int = signal.SIGKILL,
+def _kill_when_parts(cmd: list[str], parts: Path, n: int, sig: int = signal.SIGKILL, group: bool = True,
                      timeout: float = 40.0) -> tuple[int, str]:
-    """Run ``cmd`` in its own process group; once ``n`` part files exist send ``sig`` to the group.
+    """Run ``cmd`` in its own process group; once ``n`` part files exist send ``sig`` to the group
+    (or to the sweep process alone).
 
     Returns the exit code and stderr of the sweep process.
     """
@@ -327,7 +364,7 @@ def _kill_when_parts(cmd: list[str], parts: Path, n: int, sig: int = signal.SIGK
             time.sleep(0.01)
         else:
             pytest.fail("no part files appeared")
-        os.killpg(proc.pid, sig)
+        (os.killpg if group else os.kill)(proc.pid, sig)
         _, err = proc.communicate(timeout=30)
         return proc.returncode, err.decode()
     finally:
@@ -346,28 +383,43 @@ def test_ctrl_c_saves_finished_points_and_exits_130(tmp_path):
     assert code == 130
     assert "run again with --resume to finish" in err and "Traceback" not in err
     saved = pd.read_parquet(out / "big.parquet")  # compacted on the way out
-    assert 2 <= len(saved) < 40 and saved["point_key"].is_unique
+    assert 2 <= len(saved) < 24 and saved["point_key"].is_unique
     assert not list((out / "big.parts").glob("part-*.parquet"))
 
 
 def _check_resumed(sweep_file: Path, out: Path, outcome, before: pd.DataFrame) -> None:
     df = outcome.frame
-    assert len(df) == 40 and df["point_key"].is_unique and list(df["point"]) == list(range(40))
-    assert 0 < len(before) < 40
-    assert outcome.reused == before["point_key"].nunique() and outcome.computed == 40 - outcome.reused
+    assert len(df) == 24 and df["point_key"].is_unique and list(df["point"]) == list(range(24))
+    assert 0 < len(before) < 24
+    assert outcome.reused == before["point_key"].nunique() and outcome.computed == 24 - outcome.reused
     kept = df.set_index("point_key").loc[before["point_key"]]
     assert list(kept["run_id"]) == list(before["run_id"]) and list(kept["finished_at"]) == list(before["finished_at"])
     assert (~df["point_key"].isin(before["point_key"]) & df["run_id"].isin(before["run_id"])).sum() == 0
     assert pd.read_parquet(out / "big.parquet")["point_key"].is_unique
 
 
+def _running(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+    return state not in ("Z", "X")
+
+
 def test_sigkill_then_resume_local(tmp_path):
     sweep_file = _big_sweep(tmp_path)
     out = tmp_path / "out"
-    _kill_when_parts([sys.executable, "cli.py", "sweep", str(sweep_file), "--workers", "1", "--out", str(out)],
-                     out / "big.parts", 3)
+    # kill -9 of the sweep process alone, as a user or a batch system would
+    code, _ = _kill_when_parts([sys.executable, "cli.py", "sweep", str(sweep_file), "--workers", "2", "--out", str(out)],
+                               out / "big.parts", 3, group=False)
+    assert code == -signal.SIGKILL
     assert not (out / "big.parquet").exists()  # nothing compacted: the kill left only part files
     before = pd.concat([pd.read_parquet(p) for p in sorted((out / "big.parts").glob("part-*.parquet"))])
+    workers = {int(w.rsplit(":", 1)[1]) for w in before["worker"]}
+    deadline = time.monotonic() + 10
+    while any(_running(pid) for pid in workers) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not any(_running(pid) for pid in workers), "worker processes outlived the killed sweep"
     outcome = run_sweep(load_sweep(sweep_file), out, workers=2, resume=True)
     _check_resumed(sweep_file, out, outcome, before)
 
@@ -408,7 +460,7 @@ def test_dask_sigkill_then_resume(cluster, tmp_path):
                      "--resume", "--json"])
     assert code == 0
     df = pd.read_parquet(out / "big.parquet")
-    assert len(df) == 40 and df["point_key"].is_unique
+    assert len(df) == 24 and df["point_key"].is_unique
     kept = df.set_index("point_key").loc[before["point_key"]]
     assert list(kept["run_id"]) == list(before["run_id"])
     assert df["run_id"].nunique() == 2

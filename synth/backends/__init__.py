@@ -132,7 +132,7 @@ def design_data(joint: Joint) -> DesignData:
     not enter 3a–3c at all (``Re z11 = b_m + Re(D C)``, ``Re z22 = b_s + Re(D C)``, and
     ``z12``, ``z21`` are the controller's alone), and with ``p = z12 z21`` fixed the form
 
-    .. math:: Q(a) = (1-\mu) a^2 - 2a\operatorname{Re}p - (\operatorname{Im}p)^2
+    .. math:: Q(a) = (1-\\mu) a^2 - 2a\\operatorname{Re}p - (\\operatorname{Im}p)^2
 
     increases with ``a = 2 Re z11 Re z22`` wherever it is non-negative (``a ≥ Re p + |p|``),
     while ``a`` and ``Re z/b`` increase with the dampings.  So the constraints are imposed at
@@ -180,7 +180,7 @@ def noise_nodes(n: int = N_NOISE) -> tuple[NDArray[np.float64], NDArray[np.float
     """Nodes ``θ_j`` in (0, π) and weights ``w_j`` (summing to 1) for the mean over θ.
 
     .. math:: \\frac{1}{\\pi}\\int_0^\\pi f(\\theta)\\,d\\theta = \\int_0^1 f(\\pi\\xi^2)\\,2\\xi\\,d\\xi
-        \approx \sum_j w_j f(\theta_j)
+        \\approx \\sum_j w_j f(\\theta_j)
 
     Gauss–Legendre in ``ξ = sqrt(θ/π)`` crowds the nodes toward ``θ ≈ w0 T``, where the
     estimators' gain changes; 40 nodes match a 400 000-point midpoint rule to ~1e-8.

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -219,7 +220,9 @@ class ConvexInner:
                 self.e0r[ci].value, self.e0i[ci].value = e0.real, e0.imag
                 self.e1r[ci].value, self.e1i[ci].value = e1.real, e1.imag
             try:
-                self.problem.solve(solver="CLARABEL", warm_start=True)
+                with warnings.catch_warnings():   # "solution may be inaccurate" is our status
+                    warnings.simplefilter("ignore")
+                    self.problem.solve(solver="CLARABEL", warm_start=True)
                 status = map_status(self.problem.status)
             except Exception:  # cvxpy.error.SolverError and numerical breakdowns
                 status = Status.NUMERICAL_ERROR

@@ -218,7 +218,7 @@ def _joint_report(jr: dict[str, Any], joint: Any, problem: Any, with_traces: boo
 
     gains = jr.get("gains")
     verification = jr.get("verification") or {}
-    verified = gains is not None and bool(verification.get("absolutely_stable", gains is not None))
+    verified = gains is not None and verification.get("absolutely_stable") is True
     plant = _plant(jr.get("plant"), joint)
     notes: list[str] = []
     designs = _designs(jr, plant)
@@ -234,7 +234,10 @@ def _joint_report(jr: dict[str, Any], joint: Any, problem: Any, with_traces: boo
         "transparency": None, "band_hz": None, "environments": None, "discrete": None,
     }
     if not verified and gains is not None:
-        notes.append("result.json gives gains but they are not certified; they are not shown as a design")
+        notes.append("result.json gives gains but no certificate that they are absolutely stable; "
+                     "they are not shown as a design")
+        if not data["reason"]:
+            data["reason"] = "the gains in result.json carry no passing verification"
     rate = joint.controller.rate_hz if joint is not None else None
     data["loop"] = {"rate_hz": rate, "delay_s": joint.controller.delay_s if joint is not None else None,
                     "tau_s": joint.controller.tau if joint is not None else None}
@@ -292,7 +295,7 @@ def _designs(jr: dict[str, Any], plant: dict[str, Any]) -> list[dict[str, Any]]:
     """The chosen design (when verified) and the baselines, one row each."""
     out = []
     v = jr.get("verification") or {}
-    if jr.get("gains") is not None and v.get("absolutely_stable", True):
+    if jr.get("gains") is not None and v.get("absolutely_stable") is True:
         out.append({"key": "chosen", "label": DESIGN_LABELS["chosen"], "gains": jr["gains"],
                     "display": display_gains(jr["gains"], plant), "objective": jr.get("objective"),
                     "absolutely_stable": v.get("absolutely_stable"), "min_eta": v.get("min_eta"),
@@ -501,8 +504,11 @@ def _compensation(joint: Any) -> dict[str, Any]:
 def _reproducibility(result: dict[str, Any], found: Path | None) -> dict[str, Any]:
     from importlib import metadata
 
-    report_versions = {}
-    for pkg in ("synth", "numpy", "scipy", "matplotlib"):
+    import platform
+    import sys
+
+    report_versions = {"python": platform.python_version(), "platform": sys.platform}
+    for pkg in ("synth", "numpy", "scipy", "matplotlib", "pandas", "numba"):
         try:
             report_versions[pkg] = metadata.version(pkg)
         except metadata.PackageNotFoundError:

@@ -305,8 +305,3 @@ def _pow10(t: float) -> str:
         return "0"
     e = int(round(math.log10(abs(t))))
     return f"{'−' if t < 0 else ''}$10^{{{e}}}$"
-
-
-def hz(w: float) -> float:
-    """rad/s to Hz."""
-    return w / (2 * math.pi)

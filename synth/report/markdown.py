@@ -36,11 +36,10 @@ def render(blocks: list[Block], out_path: Path) -> tuple[str, dict[Path, bytes]]
         elif kind == "p":
             lines += [b[1], ""]
         elif kind == "alert":
-            tag = {"ok": "**Verified.**", "bad": "**⚠ NO VERIFIED DESIGN.**", "note": "*Note:*"}[b[1]]
-            text = b[2]
             if b[1] == "bad":
-                text = text.replace("NO VERIFIED DESIGN", "").lstrip(" —-:.")
-            lines += [f"> {tag} {text}", ""]
+                lines += [f"> **⚠ {b[2]}**", ""]
+            else:
+                lines += [f"> {'**Verified.**' if b[1] == 'ok' else '*Note:*'} {b[2]}", ""]
         elif kind == "kv":
             lines += ["| | |", "|---|---|"] + [f"| **{_cell(k)}** | {_cell(v)} |" for k, v in b[1]] + [""]
         elif kind == "table":

@@ -1,0 +1,190 @@
+"""The core CLI (`python cli.py check|solve ...`): exit codes, one-line errors, JSON output.
+
+Every run is a subprocess (``sys.executable cli.py ...`` from the repository root), so what is
+tested is what a user sees: stdout, stderr and the exit status.  The bad inputs run
+concurrently (one process each) to keep the file fast.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+BAD = Path("tests/bad_inputs")
+EXAMPLE = "problems/paper_example.yaml"
+
+# file -> fragments the single stderr line must contain (field path first)
+BAD_INPUTS: dict[str, tuple[str, ...]] = {
+    "empty.yaml": ("tests/bad_inputs/empty.yaml: is empty", "expected a mapping"),
+    "not_a_mapping.yaml": ("tests/bad_inputs/not_a_mapping.yaml: must be a mapping", "got a list"),
+    "scalar.yaml": ("tests/bad_inputs/scalar.yaml: must be a mapping", "got a str"),
+    "missing_robot.yaml": ("robot: required", "single-joint"),
+    "missing_slave_damping.yaml": ("robot.slave.damping: required",),
+    "missing_environments.yaml": ("environments: needs at least one environment", "stiffness"),
+    "negative_damping.yaml": ("robot.slave.damping: must be >= 0, got -3",),
+    "nan_mass.yaml": ("robot.master.mass: must be a finite number, got nan",),
+    "inf_stiffness.yaml": ("controller.gains.k: must be a finite number, got inf",),
+    "string_number.yaml": ("robot.slave.mass: must be a number, got '0.7'",),
+    "unknown_key.yaml": ("robot.slave.dampnig: unknown key in robot.slave", "allowed: mass, damping"),
+    "unknown_top_key.yaml": ("objectiv: unknown key in the top level", "objective"),
+    "reversed_bounds.yaml": ("controller.bounds.k: must be [lo, hi] with lo < hi, got [3000, 200]",),
+    "gain_outside_bounds.yaml": ("controller.gains.k: must lie inside controller.bounds.k [200, 3000], got 5000",),
+    "negative_rate.yaml": ("controller.rate_hz: must be > 0, got -1000",),
+    "unknown_free_gain.yaml": ("controller.free.1: must be one of", "'m_s_ff'", "got 'zeta'"),
+    "name_path_traversal.yaml": ("name: must be letters, digits", "got '../../etc'"),
+    "w0_missing.yaml": ("controller.gains.w0: required", "controller.free"),
+    "negative_environment.yaml": ("environments.0.stiffness: must be >= 0, got -100",),
+    "points_not_whole.yaml": ("objective.points: must be a whole number, got 2.5",),
+    "reversed_robot_range.yaml": ("robot.slave.mass: range must be [lo, hi] with lo < hi, got [1, 0.5]",),
+    "duplicate_joint_names.yaml": ("joints: names must be unique", "'insertion'"),
+    "bad_syntax.yaml": ("tests/bad_inputs/bad_syntax.yaml: not valid YAML at line 3",),
+    "python_tag.yaml": ("tests/bad_inputs/python_tag.yaml: not valid YAML", "python/object/apply:os.system"),
+    "binary_garbage.yaml": ("tests/bad_inputs/binary_garbage.yaml: not a text file", "UTF-8"),
+}
+
+# extra command lines that must fail the same way
+BAD_COMMANDS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "missing_path": (("check", "tests/bad_inputs/no_such_problem.yaml"),
+                     ("tests/bad_inputs/no_such_problem.yaml: no such file",)),
+    "directory": (("check", "tests/bad_inputs"), ("tests/bad_inputs: is a directory", "problem YAML file")),
+    "set_negative": (("check", EXAMPLE, "--set", "controller.gains.k=-3"), ("controller.gains.k: must be >= 0, got -3",)),
+    "set_string": (("check", EXAMPLE, "--set", "robot.slave.damping=abc"), ("robot.slave.damping: must be a number, got 'abc'",)),
+    "set_nan": (("check", EXAMPLE, "--set", "robot.slave.damping=.nan"), ("robot.slave.damping: must be a finite number, got nan",)),
+    "set_no_equals": (("check", EXAMPLE, "--set", "controller.gains.k"), ("--set controller.gains.k: must be dotted.path=value",)),
+    "set_bad_yaml": (("check", EXAMPLE, "--set", "controller.gains.k=[1, 2"), ("--set controller.gains.k: cannot parse value",)),
+    "set_unknown": (("check", EXAMPLE, "--set", "controller.gains.kk=3"), ("controller.gains.kk: unknown key in controller.gains", "allowed: k, w0")),
+    "set_no_item": (("check", EXAMPLE, "--set", "environments.7.stiffness=3"), ("--set environments.7.stiffness: environments has no item 7",)),
+    "solve_bad_input": (("solve", "tests/bad_inputs/negative_damping.yaml", "--method", "paper-rules", "--json"),
+                        ("robot.slave.damping: must be >= 0, got -3",)),
+    "unknown_method": (("solve", EXAMPLE, "--method", "magic"), ("--method", "invalid choice", "'magic'")),
+}
+
+
+def _start(args: tuple[str, ...]) -> subprocess.Popen[str]:
+    return subprocess.Popen([sys.executable, "cli.py", *args], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+@pytest.fixture(scope="module")
+def bad_runs() -> dict[str, tuple[int, str, str]]:
+    """Every bad input and bad command, run concurrently: name -> (exit code, stdout, stderr)."""
+    jobs = {name: ("check", str(BAD / name)) for name in BAD_INPUTS}
+    jobs |= {name: args for name, (args, _) in BAD_COMMANDS.items()}
+    out: dict[str, tuple[int, str, str]] = {}
+    names = list(jobs)
+    for i in range(0, len(names), 6):                 # a few at a time on a 2-core machine
+        procs = {n: _start(jobs[n]) for n in names[i:i + 6]}
+        for n, proc in procs.items():
+            stdout, stderr = proc.communicate(timeout=120)
+            out[n] = (proc.returncode, stdout, stderr)
+    return out
+
+
+def _assert_one_line_error(run: tuple[int, str, str], fragments: tuple[str, ...]) -> None:
+    code, stdout, stderr = run
+    assert code == 2, (code, stderr)
+    assert stdout == ""
+    assert "Traceback" not in stderr
+    assert stderr.endswith("\n") and stderr.count("\n") == 1, stderr
+    for f in fragments:
+        assert f in stderr, (f, stderr)
+    assert stderr.startswith(fragments[0]) or fragments[0].startswith("--"), stderr
+
+
+def test_every_bad_input_has_a_case() -> None:
+    assert sorted(p.name for p in (ROOT / BAD).iterdir()) == sorted(BAD_INPUTS)
+
+
+@pytest.mark.parametrize("name", sorted(BAD_INPUTS))
+def test_bad_input_exits_2_with_one_sentence(bad_runs: dict[str, tuple[int, str, str]], name: str) -> None:
+    _assert_one_line_error(bad_runs[name], BAD_INPUTS[name])
+
+
+@pytest.mark.parametrize("name", sorted(BAD_COMMANDS))
+def test_bad_command_exits_2_with_one_sentence(bad_runs: dict[str, tuple[int, str, str]], name: str) -> None:
+    _assert_one_line_error(bad_runs[name], BAD_COMMANDS[name][1])
+
+
+def test_python_tag_is_not_executed(bad_runs: dict[str, tuple[int, str, str]]) -> None:
+    code, stdout, stderr = bad_runs["python_tag.yaml"]
+    assert "SYNTH-PWNED" not in stdout + stderr                     # os.system would print it
+
+
+# --------------------------------------------------------------------------------------------
+# good runs
+
+
+def test_check_exit_codes_and_json(run_cli) -> None:  # type: ignore[no-untyped-def]
+    ok = run_cli("check", EXAMPLE, "--json")
+    bad = run_cli("check", EXAMPLE, "--set", "controller.gains.m_s_ff=0.66", "--json", "--no-witness")
+    assert (ok.returncode, bad.returncode) == (0, 1), (ok.stderr, bad.stderr)
+    for proc, stable in ((ok, True), (bad, False)):
+        data = json.loads(proc.stdout)                              # exactly one JSON document
+        assert data["problem"] == "paper_example"
+        assert data["absolutely_stable"] is stable
+        assert data["certificate"] == "exact"
+        assert isinstance(data["min_eta"], float) and isinstance(data["worst_frequency_rad_s"], float)
+        assert data["joints"][0]["verification"]["absolutely_stable"] is stable
+        assert "Traceback" not in proc.stderr
+    assert json.loads(bad.stdout)["min_eta"] == pytest.approx(0.98348, abs=1e-4)
+    assert 53.0 < json.loads(bad.stdout)["worst_frequency_rad_s"] < 53.7
+
+
+def test_check_table_exit_codes(run_cli) -> None:  # type: ignore[no-untyped-def]
+    ok = run_cli("check", EXAMPLE)
+    bad = run_cli("check", EXAMPLE, "--set", "controller.gains.m_s_ff=0.66", "--no-witness")
+    assert (ok.returncode, bad.returncode) == (0, 1)
+    assert "absolutely stable" in ok.stdout and "3c fails" in bad.stdout
+
+
+def test_check_sampled_1khz_binding_3a(run_cli) -> None:  # type: ignore[no-untyped-def]
+    proc = run_cli("check", EXAMPLE, "--set", "controller.rate_hz=1000", "--set", "robot.master.damping=0.4",
+                   "--json", "--no-witness")
+    assert proc.returncode == 1, proc.stderr
+    data = json.loads(proc.stdout)
+    assert data["certificate"] == "grid" and data["binding"] == "3a" and data["absolutely_stable"] is False
+
+
+def test_solve_paper_rules_json(run_cli, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    proc = run_cli("solve", EXAMPLE, "--method", "paper-rules", "--json", "--out", tmp_path,
+                   "--no-simulate", "--no-report")
+    assert proc.returncode == 0, proc.stderr
+    assert "Traceback" not in proc.stderr
+    data = json.loads(proc.stdout)                                  # one object, nothing else on stdout
+    assert data["problem"] == "paper_example" and data["method"] == "paper-rules"
+    (joint,) = data["joints"]
+    assert set(joint["gains"]) == {"k", "w0", "m_m_ff", "b_m_ff", "m_s_ff", "b_s_ff", "b_c"}
+    assert joint["gains"]["m_s_ff"] == pytest.approx(5.0 * 25.0 / (1.3 * 1000.0), rel=1e-12)
+    assert joint["gains"]["k"] == 1000.0 and joint["gains"]["m_m_ff"] == 0.0
+    assert isinstance(joint["objective"], float) and joint["objective"] > 0
+    assert joint["inertia_cancellation"] == pytest.approx(joint["gains"]["m_s_ff"] / 0.7, rel=1e-12)
+    ver = joint["verification"]
+    assert ver["absolutely_stable"] is True and ver["certificate"] == "exact"
+    assert ver["min_eta"] > 1 and ver["worst_frequency_rad_s"] > 0
+    assert "simulation" in ver
+    assert isinstance(data["versions"], dict) and "numpy" in data["versions"]
+    written = json.loads((tmp_path / "result.json").read_text(encoding="utf-8"))
+    assert written["joints"][0]["gains"] == joint["gains"]
+
+
+def test_help_is_instant_and_imports_no_numpy() -> None:
+    code = ("import sys, contextlib, io\n"
+            "import synth.cli\n"
+            "buf = io.StringIO()\n"
+            "with contextlib.redirect_stdout(buf):\n"
+            "    try:\n"
+            "        synth.cli.main(['--help'])\n"
+            "    except SystemExit as e:\n"
+            "        assert e.code == 0\n"
+            "assert 'check' in buf.getvalue() and 'solve' in buf.getvalue()\n"
+            "print(sorted(m for m in ('numpy', 'scipy', 'pydantic', 'casadi', 'cvxpy', 'matplotlib') if m in sys.modules))\n")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]"
+    shim = subprocess.run([sys.executable, "cli.py", "--help"], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert shim.returncode == 0 and "check" in shim.stdout and shim.stderr == ""

@@ -1,0 +1,272 @@
+"""Synthesis (`solve`, method optimize): certified, better than the baselines, near-global,
+deterministic, and honest when no design exists."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from synth.backends import constraint_grid, design_data, padded
+from synth.backends import convex as cvx
+from synth.backends import nlp as nlpmod
+from synth.certify import certify, certify_box
+from synth.design import paper_rules_gains
+from synth.errors import Status
+from synth.model import Gains, Plant, TwoPort, plants
+from synth.objective import objective
+from synth.optimize import brute_force, optimize_joint
+from synth.problem import load_problem
+
+ROOT = Path(__file__).resolve().parents[1]
+PROBLEMS = ROOT / "problems"
+
+_OUT: dict[tuple[str, str], object] = {}
+
+
+def _joints(name: str, overrides: list[str] | None = None):
+    return load_problem(PROBLEMS / f"{name}.yaml", overrides).joints
+
+
+def _solve(name: str, joint_index: int = 0):
+    """optimize_joint once per (problem, joint) for the whole module."""
+    j = _joints(name)[joint_index]
+    key = (name, j.name)
+    if key not in _OUT:
+        _OUT[key] = optimize_joint(j)
+    return j, _OUT[key]
+
+
+SHIPPED = [("davinci_psm", 0), ("paper_example", 0), ("davinci_psm_3dof", 0), ("davinci_psm_3dof", 1),
+           ("davinci_psm_3dof", 2), ("opt_robust_box", 0), ("opt_noise_limit", 0), ("opt_all_gains", 0),
+           ("opt_worst_case", 0)]
+
+
+@pytest.mark.parametrize("name,index", SHIPPED)
+def test_optimize_is_certified_and_beats_both_baselines(name: str, index: int) -> None:
+    j, out = _solve(name, index)
+    assert out.status == Status.OPTIMAL and out.gains is not None
+    box = plants(j)
+    assert certify_box(box, out.gains, j.controller.tau).absolutely_stable
+    assert out.objective == pytest.approx(objective(j, out.gains, box), rel=1e-12)
+    g = out.gains
+    paper = paper_rules_gains(j).with_(k=g.k, w0=g.w0)
+    worst = min(box, key=lambda p: p.b_m * p.b_s)
+    from synth.rules import paper_rule
+
+    paper = Gains(k=g.k, w0=g.w0, m_s_ff=paper_rule(worst, g.k, g.w0), b_c=j.controller.gains.b_c)
+    none = Gains(k=g.k, w0=g.w0, b_c=j.controller.gains.b_c)
+    assert out.objective < objective(j, paper, box)
+    assert out.objective < objective(j, none, box)
+    json.dumps(out.info)   # JSON-serialisable
+    for key in ("starts", "starts_reaching_best", "exchange_rounds", "timings_s", "nlp"):
+        assert key in out.info
+    assert 1 <= out.info["starts_reaching_best"] <= out.info["starts"]
+
+
+def test_every_free_gain_stays_in_its_bounds() -> None:
+    j, out = _solve("opt_all_gains")
+    data = design_data(j)
+    for name, lo, hi in zip(data.free, data.lo, data.hi):
+        assert lo - 1e-12 <= getattr(out.gains, name) <= hi + 1e-12
+    # gains that are not free keep their stated values
+    j2, out2 = _solve("davinci_psm")
+    assert out2.gains.m_m_ff == 0.0 and out2.gains.b_c == 0.0 and out2.gains.b_s_ff == 0.0
+
+
+# --------------------------------------------------------------------------------------------
+# near-global: brute force on small problems
+
+
+SMALL_CONTINUOUS = {
+    "name": "small_continuous",
+    "robot": {"master": {"mass": 0.2, "damping": 5.0}, "slave": {"mass": 0.7, "damping": 25.0}},
+    "controller": {"gains": {"k": 1000.0, "w0": 75.0}, "free": ["k", "w0", "m_s_ff"],
+                   "bounds": {"k": [200, 3000], "w0": [12.566, 314.16], "m_s_ff": [0.0, 1.0]}},
+    "environments": [{"stiffness": 300.0, "damping": 2.0}, {"stiffness": 1000.0, "damping": 2.0}],
+    "objective": {"band_hz": [0.1, 5.0], "points": 20},
+}
+
+SMALL_DELAYED = {
+    "name": "small_delayed",
+    "robot": {"master": {"mass": 0.3, "damping": 3.0}, "slave": {"mass": 0.8, "damping": 8.0}},
+    "controller": {"rate_hz": 1000, "gains": {"k": 800.0, "w0": 60.0}, "free": ["k", "w0", "m_s_ff"],
+                   "bounds": {"k": [200, 3000], "w0": [12.566, 314.16], "m_s_ff": [0.0, 0.8]}},
+    "environments": [{"stiffness": 200.0, "damping": 1.0}],
+    "objective": {"band_hz": [0.1, 5.0], "points": 20},
+}
+
+
+@pytest.mark.parametrize("raw,grid", [(SMALL_CONTINUOUS, (14, 40)), (SMALL_DELAYED, (9, 16))])
+def test_optimizer_within_half_a_percent_of_brute_force(raw: dict, grid: tuple[int, int]) -> None:
+    j = load_problem(raw).joints[0]
+    out = optimize_joint(j)
+    ref = brute_force(j, *grid)
+    assert ref.gains is not None and certify_box(plants(j), ref.gains, j.controller.tau).absolutely_stable
+    assert out.status == Status.OPTIMAL
+    assert out.objective <= ref.objective * 1.005
+    # the brute force is a real competitor: its best point is not far off either
+    assert ref.objective < 1.5 * out.objective
+
+
+def test_brute_force_ordered_equals_exhaustive() -> None:
+    j = load_problem(SMALL_CONTINUOUS).joints[0]
+    a, b = brute_force(j, 5, 8, ordered=True), brute_force(j, 5, 8, ordered=False)
+    assert a.gains == b.gains and a.objective == b.objective
+    assert a.certified_calls < b.certified_calls == b.candidates == 5 * 5 * 8
+
+
+# --------------------------------------------------------------------------------------------
+# determinism
+
+
+def test_rerun_gives_the_same_gains_to_1e9() -> None:
+    j = _joints("davinci_psm")[0]
+    a = optimize_joint(j, cache={})
+    b = optimize_joint(j, cache={})      # fresh compiled problems too
+    c = optimize_joint(j)                # module cache
+    for other in (b, c):
+        for name, v in a.gains.as_dict().items():
+            w = getattr(other.gains, name)
+            assert abs(v - w) <= 1e-9 * max(abs(v), 1e-300) or v == w == 0.0
+
+
+# --------------------------------------------------------------------------------------------
+# robust designs: which corner binds
+
+
+def test_binding_corner_is_the_least_damped_and_masses_do_not_matter() -> None:
+    j, out = _solve("opt_robust_box")
+    box = plants(j)
+    assert len(box) == 8
+    v = certify_box(box, out.gains, j.controller.tau)
+    assert v.absolutely_stable
+    assert v.corner["b_m"] == 3.0 and v.corner["b_s"] == 15.0
+    etas = {(p.m_m, p.b_m, p.m_s, p.b_s): certify(TwoPort(p, out.gains)).min_eta for p in box}
+    least = [e for (m_m, b_m, m_s, b_s), e in etas.items() if b_m == 3.0 and b_s == 15.0]
+    more = [e for (m_m, b_m, m_s, b_s), e in etas.items() if not (b_m == 3.0 and b_s == 15.0)]
+    assert max(least) - min(least) < 1e-9          # the masses change nothing
+    assert min(more) > max(least) + 1e-3           # more damping, more margin
+    # below the box's least damping, the same gains fail
+    weak = Plant(0.25, 3.0, 0.9, 13.0)
+    assert not certify(TwoPort(weak, out.gains)).absolutely_stable
+
+
+def test_robust_mean_objective_is_the_mean_over_corners() -> None:
+    j = _joints("opt_robust_box", ["objective.robust=mean", "objective.points=15",
+                                   "controller.free=[k, w0, m_s_ff]"])[0]
+    out = optimize_joint(j)
+    box = plants(j)
+    vals = [objective(j, out.gains, [p]) for p in box]
+    assert out.objective == pytest.approx(float(np.mean(vals)), rel=1e-12)
+    assert out.objective < max(vals)
+    assert certify_box(box, out.gains, 0.0).absolutely_stable
+
+
+# --------------------------------------------------------------------------------------------
+# constraints: margin and force noise
+
+
+def test_required_margin_holds_on_a_fine_grid() -> None:
+    j, out = _solve("opt_all_gains")
+    w = np.logspace(-2, 5.5, 400_000)
+    worst_plant = Plant(0.3, 6.0, 0.9, 20.0)
+    z11, z12, z21, z22 = TwoPort(worst_plant, out.gains, j.controller.tau).z(1j * w)
+    a = 2 * z11.real * z22.real
+    p = z12 * z21
+    q_over_a2 = (a * a - 2 * a * p.real - p.imag ** 2) / (a * a)
+    assert q_over_a2.min() >= 0.05 - 1e-6
+    assert (z11.real / 6.0).min() >= 0.05 and (z22.real / 20.0).min() >= 0.05
+    # the margin binds: without it the optimizer goes closer to the boundary
+    free = optimize_joint(_joints("opt_all_gains", ["constraints.margin=0.0"])[0])
+    z11, z12, z21, z22 = TwoPort(worst_plant, free.gains, j.controller.tau).z(1j * w)
+    a = 2 * z11.real * z22.real
+    p = z12 * z21
+    assert ((a * a - 2 * a * p.real - p.imag ** 2) / (a * a)).min() < 0.05
+    assert free.objective < out.objective
+
+
+def test_force_noise_limit_binds_and_holds() -> None:
+    from synth.noise import force_noise
+
+    j, out = _solve("opt_noise_limit")
+    fn = force_noise(out.gains, 2e-5, 2e-5, 1000.0)
+    assert fn.rms <= 0.010 * (1 + 1e-9)
+    assert fn.rms >= 0.010 * (1 - 1e-3)                 # it binds
+    free = optimize_joint(_joints("opt_noise_limit", ["constraints.force_noise_rms_max=null"])[0])
+    assert force_noise(free.gains, 2e-5, 2e-5, 1000.0).rms > 0.012
+    assert free.objective < out.objective
+
+
+# --------------------------------------------------------------------------------------------
+# infeasible problems: exit 3 with the binding condition
+
+
+def test_infeasible_problem_gives_no_gains_and_exit_3(tmp_path: Path) -> None:
+    over = ["robot.master.damping=0.05"]
+    out = optimize_joint(_joints("davinci_psm", over)[0])
+    assert out.gains is None and out.status == Status.INFEASIBLE and math.isnan(out.objective)
+    res = subprocess.run([sys.executable, str(ROOT / "cli.py"), "solve", str(PROBLEMS / "davinci_psm.yaml"),
+                          "--set", over[0], "--no-simulate", "--no-report", "--json", "--out", str(tmp_path)],
+                         capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert res.returncode == 3
+    data = json.loads(res.stdout)
+    joint = data["joints"][0]
+    assert joint["gains"] is None
+    assert "3a" in joint["reason"] and "damping" in joint["reason"]
+
+
+def test_noise_infeasible_reason_names_the_limit() -> None:
+    out = optimize_joint(_joints("opt_noise_limit", ["constraints.force_noise_rms_max=0.0005"])[0])
+    assert out.gains is None and out.status == Status.INFEASIBLE
+    assert "force_noise_rms_max" in out.info["reason"] and "0.0005" in out.info["reason"]
+
+
+# --------------------------------------------------------------------------------------------
+# backends
+
+
+def test_status_maps() -> None:
+    assert cvx.map_status("optimal") == Status.OPTIMAL
+    assert cvx.map_status("optimal_inaccurate") == Status.OPTIMAL_INACCURATE
+    assert cvx.map_status("infeasible_inaccurate") == Status.INFEASIBLE
+    assert cvx.map_status("user_limit") == Status.ITERATION_LIMIT
+    assert cvx.map_status("something new") == Status.ERROR
+    assert nlpmod.map_status("Solve_Succeeded") == Status.OPTIMAL
+    assert nlpmod.map_status("Solved_To_Acceptable_Level") == Status.OPTIMAL_INACCURATE
+    assert nlpmod.map_status("Infeasible_Problem_Detected") == Status.INFEASIBLE
+    assert nlpmod.map_status("Maximum_Iterations_Exceeded") == Status.ITERATION_LIMIT
+    assert nlpmod.map_status("Restoration_Failed") == Status.NUMERICAL_ERROR
+    assert nlpmod.map_status(None) == Status.ERROR
+
+
+def test_convex_inner_reaches_the_exact_boundary_of_the_worked_example() -> None:
+    """DESIGN.md §3: b_m = 5, b_s = 25, k = 1000, w0 = 2π·12, continuous: m_s_ff ≤ 0.6488 kg."""
+    j = _joints("paper_example", ["controller.free=[m_s_ff]", "controller.gains.k=1000.0",
+                                  "controller.gains.m_s_ff=0.0", "controller.bounds.m_s_ff=[0.0, 1.0]"])[0]
+    data = design_data(j)
+    w = np.union1d(constraint_grid(data), np.linspace(30.0, 90.0, 600))
+    inner = cvx.ConvexInner(data, len(w))
+    r = inner.solve(data, data.fixed, w, iterations=3)
+    assert r.status == Status.OPTIMAL
+    m = r.gains[4]
+    assert m == pytest.approx(0.6488, abs=1.5e-3)
+    assert certify(TwoPort(plants(j)[0], Gains(k=1000.0, w0=2 * math.pi * 12, m_s_ff=0.6488 - 1e-3))).absolutely_stable
+    assert not certify(TwoPort(plants(j)[0], Gains(k=1000.0, w0=2 * math.pi * 12, m_s_ff=0.6488 + 1e-3))).absolutely_stable
+
+
+@pytest.mark.parametrize("metric", ["log", "magnitude_db", "relative", "worst_case"])
+def test_nlp_objective_matches_the_numpy_metric(metric: str) -> None:
+    j = _joints("paper_example", [f"objective.metric={metric}", "objective.points=15"])[0]
+    data = design_data(j)
+    w = constraint_grid(data)
+    problem = nlpmod.NlpProblem(data, len(w) + 4)
+    r = problem.solve(data, np.array([1000.0, 75.0, 0.2]), padded(w, len(w) + 4))
+    assert r.status.has_solution
+    g = Gains(**dict(zip(("k", "w0", "m_m_ff", "b_m_ff", "m_s_ff", "b_s_ff", "b_c"), r.gains)))
+    assert r.objective == pytest.approx(objective(j, g, plants(j)), rel=1e-6)
