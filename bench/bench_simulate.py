@@ -34,7 +34,7 @@ BASELINE_S = 2.0
 
 def _setup():  # type: ignore[no-untyped-def]
     from synth.problem import load_problem
-    from synth.simulate import resolve_scenario
+    from synth.simulation import resolve_scenario
 
     problem = load_problem(ROOT / "problems" / "davinci_psm.yaml")
     joint = problem.joints[0]
@@ -119,7 +119,7 @@ def baseline(joint, gains, spec, duration_s: float):  # type: ignore[no-untyped-
 
 def main() -> None:
     from synth.sim_kernel import COMPILED
-    from synth.simulate import run
+    from synth.simulation import run
 
     joint, gains, spec = _setup()
     t0 = time.perf_counter()

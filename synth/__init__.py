@@ -49,8 +49,8 @@ def solve(problem: Any, method: str = "optimize", simulate: bool = True) -> Any:
 
 
 def simulate(problem: Any, gains: Any = None, scenario: Any = None, **kwargs: Any) -> Any:
-    """Time-domain run; see :func:`synth.simulate.simulate`."""
-    from .simulate import simulate as _sim
+    """Time-domain run; see :func:`synth.simulation.simulate`."""
+    from .simulation import simulate as _sim
 
     if not hasattr(problem, "joints"):
         problem = load_problem(problem)

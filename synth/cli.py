@@ -160,13 +160,13 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     """
     from .problem import load_problem
     from .sim_figures import experiment_figure, trace_figure
-    from .simulate import _jsonable, resolve_gains, resolve_scenario, run, scenario_names
+    from .simulation import _jsonable, resolve_gains, resolve_scenario, run, scenario_names
 
     def witness_run(joint: Any, gains: Any, out_dir: Path, several: bool) -> dict[str, Any]:
         """Simulate the destabilising terminations of an unstable design (``simulate --witness``)."""
         from .certify import certify_box
         from .model import Plant, nominal_plant, plants
-        from .simulate import witness_trace
+        from .simulation import witness_trace
 
         verdict = certify_box(plants(joint), gains, joint.controller.tau)
         entry: dict[str, Any] = {"joint": joint.name, "absolutely_stable": verdict.absolutely_stable}

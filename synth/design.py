@@ -5,7 +5,7 @@ For each joint, ``solve`` asks a method for gains (the paper's rules, or the opt
 every corner of the robot box; only gains the checker certifies are reported as a design.
 It then scores the design and two baselines at the same ``k`` and ``w0`` — the paper's rule and
 no feed-forward — and, unless told not to, runs the time-domain verification of
-:mod:`synth.simulate`.
+:mod:`synth.simulation`.
 """
 
 from __future__ import annotations
@@ -101,7 +101,7 @@ def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = Tr
     verified = verdict is not None and verdict.absolutely_stable and gains is not None
     sim = None
     if verified and simulate:
-        from .simulate import verification_metrics
+        from .simulation import verification_metrics
 
         sim = verification_metrics(problem, joint, gains)  # type: ignore[arg-type]
     m_s = nominal_plant(joint).m_s

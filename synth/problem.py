@@ -276,7 +276,7 @@ class Constraints(_Model):
 
 
 class Scenario(_Model):
-    """A time-domain run (DESIGN.md §4); fields are checked by :mod:`synth.simulate`."""
+    """A time-domain run (DESIGN.md §4); fields are checked by :mod:`synth.simulation`."""
 
     model_config = ConfigDict(extra="allow", strict=True, frozen=True)
     name: str

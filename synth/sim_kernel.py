@@ -1,4 +1,4 @@
-"""The fixed-step integrator of :mod:`synth.simulate`: one compiled loop over plant steps.
+"""The fixed-step integrator of :mod:`synth.simulation`: one compiled loop over plant steps.
 
 Each plant step of length ``h`` advances the linear part exactly (zero-order-hold
 discretisation, ``x⁺ = A_d x + B_d u`` with ``A_d, B_d`` from one matrix exponential), while the

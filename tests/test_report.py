@@ -150,8 +150,8 @@ def test_experiments_or_a_note(reports: dict[str, Path]) -> None:
     rep = json.loads(reports["json"].read_text())
     page = reports["html"].read_text()
     j = rep["joints"][0]
-    if importlib.util.find_spec("synth.simulate") is None:
-        assert any("synth.simulate" in n for n in j["notes"])
+    if importlib.util.find_spec("synth.simulation") is None:
+        assert any("synth.simulation" in n for n in j["notes"])
     else:
         assert set(j["experiments"]) >= {"rubber-band", "free-space"}
         comp = j["experiments"]["free-space"]["compensated"]

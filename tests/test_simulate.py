@@ -16,7 +16,7 @@ from synth.model import Gains, TwoPort, joint_gains, nominal_plant, plants, two_
 from synth.problem import load_problem
 from synth.scenario import intended_motion, parse_scenario
 from synth.sim_metrics import impedance_at
-from synth.simulate import (experiment_traces, resolve_gains, simulate, verification_metrics,
+from synth.simulation import (experiment_traces, resolve_gains, simulate, verification_metrics,
                             witness_trace)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -250,7 +250,7 @@ def test_gains_sources(tmp_path) -> None:
 
 
 def test_package_api_is_callable_after_the_module_import() -> None:
-    import synth.simulate  # noqa: F401  (rebinds synth.simulate to the module)
+    import synth.simulation  # noqa: F401  (the module must not shadow the API function)
 
     tr = synth.simulate(DAVINCI, None, scenario="free-space")
     assert tr.scenario.name == "free-space" and tr.info["compensated"]
@@ -301,7 +301,7 @@ def test_transport_delay_adds_to_the_hold() -> None:
 
 def test_python_loop_matches_the_compiled_one() -> None:
     from synth import sim_kernel as K
-    from synth.simulate import _setup, resolve_scenario
+    from synth.simulation import _setup, resolve_scenario
 
     if not K.COMPILED:
         pytest.skip("numba not installed: the loop already runs as Python")

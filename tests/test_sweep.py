@@ -252,9 +252,8 @@ def test_mixed_and_structured_inputs_are_stored_as_yaml_text(tmp_path):
     assert list(df["robot.slave.mass"]) == ["0.71", "0.71", "[0.6, 0.8]", "[0.6, 0.8]"]
     assert list(df["objective.points"]) == [20, 40, 20, 40]
     assert set(df["status"]) == {"optimal"}
-    # the robust box [0.6, 0.8] is designed for its lightest-damped corner: a different design
-    assert df["m_s_ff"].iloc[2] != pytest.approx(df["m_s_ff"].iloc[0], rel=1e-6) or \
-        df["objective"].iloc[2] != pytest.approx(df["objective"].iloc[0], rel=1e-6)
+    # the box [0.6, 0.8] is scored over its corners, not at the nominal 0.71: another objective
+    assert df["objective"].iloc[2] != pytest.approx(df["objective"].iloc[0], rel=1e-6)
 
 
 def test_multi_joint_base_gives_one_row_per_point_and_joint(tmp_path):

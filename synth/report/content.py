@@ -13,7 +13,7 @@ names, and evaluates for each joint
 
 * the curves the figures draw (Bode of ``z_t`` against ``z_e``, η(ω) and Re z11, Re z22);
 * the discrete estimators of the loop (:mod:`synth.discrete`) and the firmware pseudocode;
-* the time-domain experiments, when :mod:`synth.simulate` is available.
+* the time-domain experiments, when :mod:`synth.simulation` is available.
 
 Nothing here formats text for a particular output; :mod:`.html` and :mod:`.markdown` do that,
 and :meth:`Report.to_json` is the JSON report.  Missing pieces (no problem file, no simulator)
@@ -397,7 +397,7 @@ def _curves(joint: Any, designs: dict[str, Any], cert: dict[str, Any] | None) ->
 
 
 def _traces(problem: Any, joint: Any, gains: Any) -> tuple[dict[str, Any], list[str]]:
-    """The paper's two experiments from :mod:`synth.simulate`; failures become notes.
+    """The paper's two experiments from :mod:`synth.simulation`; failures become notes.
 
     Returns ``{scenario: {"compensated": Trace, "uncompensated": Trace}}`` from
     ``experiment_traces`` when the simulator has it, else ``{scenario: Trace}`` from
@@ -405,10 +405,10 @@ def _traces(problem: Any, joint: Any, gains: Any) -> tuple[dict[str, Any], list[
     """
     import importlib
 
-    try:  # ``synth.simulate`` is also the name of a function of the package: import the module
-        sim = importlib.import_module("synth.simulate")
+    try:  # the time-domain module is optional for a report
+        sim = importlib.import_module("synth.simulation")
     except Exception as exc:  # the module is optional for the report
-        return {}, [f"time-domain experiments not shown: synth.simulate is not available ({type(exc).__name__}: {exc})"]
+        return {}, [f"time-domain experiments not shown: synth.simulation is not available ({type(exc).__name__}: {exc})"]
     notes: list[str] = []
     if hasattr(sim, "experiment_traces"):
         try:

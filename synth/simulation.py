@@ -577,13 +577,3 @@ def _jsonable(obj: Any) -> Any:
         return obj.as_dict()
     return str(obj)
 
-
-class _CallableModule(__import__("types").ModuleType):
-    """Importing ``synth.simulate`` rebinds the package attribute ``synth.simulate`` from the API
-    function to this module; calling the module keeps ``synth.simulate(problem, ...)`` working."""
-
-    def __call__(self, problem: Any, gains: Any = None, scenario: Any = None, **kwargs: Any) -> Trace:
-        return simulate(problem, gains, scenario=scenario, **kwargs)
-
-
-__import__("sys").modules[__name__].__class__ = _CallableModule
