@@ -63,12 +63,26 @@ def _time(f, repeats: int) -> float:
 def main() -> None:
     import warnings
 
+    import synth.certify as C
     from synth.certify import TOL, certify, dense_grid_min
 
     warnings.simplefilter("ignore", RuntimeWarning)
     exact_tps = designs(N_EXACT, delay=False, seed=1)
-    for tp in exact_tps[:5]:
-        certify(tp)                                       # warm imports and caches
+    counts = {"roots": 0, "aberth": 0}
+    roots, aberth = C._positive_real_roots, C._aberth
+
+    def counted_roots(c):  # type: ignore[no-untyped-def]
+        counts["roots"] += 1
+        return roots(c)
+
+    def counted_aberth(c, z, *a):  # type: ignore[no-untyped-def]
+        counts["aberth"] += 1
+        return aberth(c, z, *a)
+
+    C._positive_real_roots, C._aberth = counted_roots, counted_aberth
+    for tp in exact_tps:
+        certify(tp)                                       # warm imports; count root-finder fallbacks
+    C._positive_real_roots, C._aberth = roots, aberth
     t_exact, t_dense, agree, stable = [], [], 0, 0
     for tp in exact_tps:
         t_exact.append(_time(lambda: certify(tp), 3))
@@ -86,6 +100,7 @@ def main() -> None:
     print(f"  dense grid ({GRID_POINTS:.0e} points), baseline: median {md:.3f} ms per design")
     print(f"  ratio dense grid / exact: {md / me:.1f}x faster; verdicts agree on {agree}/{N_EXACT}")
     print(f"  goal < {GOAL_MS:g} ms per design: {'met' if me < GOAL_MS else 'MISSED'} ({me:.3f} ms median)")
+    print(f"  companion-matrix roots polished by Aberth iteration: {counts['aberth']} of {counts['roots']} polynomials")
 
     grid_tps = designs(N_GRID, delay=True, seed=2)
     t_grid = [_time(lambda: certify(tp), 1) for tp in grid_tps]

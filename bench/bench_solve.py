@@ -21,6 +21,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 GRID = (16, 40)          # points per log gain (k, w0), per linear gain (m_s_ff)
 EXHAUSTIVE = {"paper_example", "davinci_psm"}
+LADDER = ((16, 40), (24, 80), (32, 160))
 
 
 def _time_optimize(joint, cache) -> tuple[float, object]:
@@ -64,12 +65,24 @@ def main() -> None:
                 print(f"{'  exhaustive (all ' + str(full.candidates) + ' certified)':<28} {'':7} {'':7} {'':9} "
                       f"{full.seconds:8.2f} {full.objective:9.5f} {full.certified_calls:6d} "
                       f"{full.seconds / warm:7.1f}x {out.objective / full.objective:8.4f}", flush=True)
+    # how fine must the brute force be to match the optimizer? (continuous example: fast checker)
+    joint = load_problem(ROOT / "problems" / "paper_example.yaml").joints[0]
+    cache: dict = {}
+    _time_optimize(joint, cache)
+    warm, out = _time_optimize(joint, cache)
+    print(f"\npaper_example: brute force refined until it matches the optimizer (J = {out.objective:.5f}, "
+          f"{warm:.3f} s)")
+    for grid in LADDER:
+        ref = brute_force(joint, *grid, ordered=True)
+        print(f"  grid {grid[0]}x{grid[0]}x{grid[1]:<4} J = {ref.objective:.5f} ({ref.objective / out.objective - 1:+.2%})"
+              f"  {ref.seconds:7.2f} s  = {ref.seconds / warm:6.1f}x the optimizer", flush=True)
     worst_cold = max(r[1] for r in rows)
     worst_warm = max(r[2] for r in rows)
     least_speed = min(r[3] for r in rows)
     print(f"\nslowest joint: cold {worst_cold:.3f} s, warm {worst_warm:.3f} s (goal < 2 s)")
-    print(f"smallest speed-up over the ordered brute force: {least_speed:.1f}x (goal >= 20x); "
-          f"optimizer objective <= brute force on {sum(r[4] for r in rows)}/{len(rows)} joints")
+    print(f"smallest speed-up over the ordered brute force on the same grid: {least_speed:.1f}x (goal >= 20x "
+          f"at equal or better objective: see the exhaustive rows and the ladder); optimizer objective <= brute "
+          f"force on {sum(r[4] for r in rows)}/{len(rows)} joints")
 
 
 if __name__ == "__main__":

@@ -63,26 +63,34 @@ def main() -> None:
 
     # 1 and 2 workers, interleaved and repeated: the machine is shared, the best run of each counts
     walls: dict[int, list[float]] = {1: [], 2: []}
+    steady: dict[int, list[float]] = {1: [], 2: []}
     cpu: dict[int, list[float]] = {1: [], 2: []}
     for _ in range(REPEATS):
         for workers in (1, 2):
+            stamps: list[float] = []
             with tempfile.TemporaryDirectory() as tmp:
                 t = time.perf_counter()
-                out = run_sweep(sweep, Path(tmp), workers=workers)
+                out = run_sweep(sweep, Path(tmp), workers=workers,
+                                progress=lambda done, total, failed: stamps.append(time.perf_counter()))
                 wall = time.perf_counter() - t
+            # steady state: after each worker's first point (start-up, imports, compile)
+            k = workers + 1  # stamps[0] is the call before any point
+            steady[workers].append((n - workers) / (stamps[-1] - stamps[k - 1]))
             df = out.frame
             assert len(df) == n * len(sweep.joints) and df["point_key"].is_unique
             walls[workers].append(wall)
             cpu[workers].append(float(df["t_cpu_s"].sum()))
-            print(f"{workers} worker{'s' if workers > 1 else ' '}: {wall:6.2f} s wall = {n / wall:5.2f} points/s "
-                  f"(mean t_point on the workers {df['t_point_s'].mean():.3f} s; "
-                  f"{int((df['status'] == 'optimal').sum())}/{len(df)} optimal)")
+            print(f"{workers} worker{'s' if workers > 1 else ' '}: {wall:6.2f} s wall = {n / wall:5.2f} points/s, "
+                  f"steady state {steady[workers][-1]:5.2f} points/s (mean t_point on the workers {df['t_point_s'].mean():.3f} s; "
+                  f"{int((df['status'] == 'optimal').sum())}/{len(df)} optimal; "
+                  f"the workers got {cpu[workers][-1] / wall:.2f} cores of CPU on average)")
     rates = {w: n / min(v) for w, v in walls.items()}
     per_point = {w: min(v) / n for w, v in walls.items()}
     speedup = rates[2] / rates[1]
     overhead = per_point[1] / (base_total / n)
     print(f"best of {REPEATS}: 1 worker {rates[1]:.2f} points/s, 2 workers {rates[2]:.2f} points/s")
-    print(f"speed-up with 2 workers: {speedup:.2f}x (goal >= 1.7x)")
+    print(f"speed-up with 2 workers: {speedup:.2f}x wall clock, "
+          f"{max(steady[2]) / max(steady[1]):.2f}x steady state (goal >= 1.7x)")
     print(f"1-worker sweep cost per point / in-process solve: {overhead:.3f}x (goal <= 1.2x)")
     print(f"CPU time per point on a worker / in-process: {min(cpu[1]) / base_cpu:.3f}x with 1 worker, "
           f"{min(cpu[2]) / base_cpu:.3f}x with 2 (contention-free view of the per-point overhead)")

@@ -1,7 +1,8 @@
-# A 1 kHz loop whose encoders limit the filter cut-off: quantization noise, amplified by the
-# acceleration estimator (about m_s_ff·w0²·q/√12 at high frequency), must stay under
-# 10 mN RMS in each actuator command (synth.noise).  Without the limit the optimizer would
-# raise w0 further; with it, w0 sits where the noise limit binds.
+# A 1 kHz loop whose encoders limit the gains: quantization noise, passed by the coupling
+# (k·q·√(2/12)) and amplified by the acceleration estimator (up to m_s_ff·w0²·q/√12 at high
+# frequency), must stay under 10 mN RMS in each actuator command (synth.noise).  Without the
+# limit the optimizer takes k = 3000 N/m, w0 = 72 rad/s, m_s_ff = 0.37 kg (33 mN of noise);
+# with it, the slave command's noise sits at the limit (k ≈ 860 N/m, w0 ≈ 55 rad/s).
 name: opt_noise_limit
 description: Encoder noise limits w0 (1 kHz, 20 um encoders, 10 mN RMS)
 robot:

@@ -287,6 +287,10 @@ def _positive_real_roots(c: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.empty(0)
     scale = np.max(np.abs(c))
     r = P.polyroots(c / scale)
+    if np.any(_backward_errors(c / scale, r) > 1e-11):
+        # the companion matrix lost some roots to coefficients of very different sizes (a
+        # tiny leading one, e.g. from a tiny b_c): polish all of them simultaneously
+        r = _aberth(c / scale, r)
     keep = (np.abs(r.imag) <= 1e-7 * np.maximum(1.0, np.abs(r.real))) & (r.real > 0)
     u = r.real[keep]
     # two Newton steps on the polynomial itself polish eigenvalue round-off
@@ -296,6 +300,56 @@ def _positive_real_roots(c: NDArray[np.float64]) -> NDArray[np.float64]:
         ok = dv != 0
         u = np.where(ok, u - P.polyval(u, c) / np.where(ok, dv, 1.0), u)
     return u[u > 0]
+
+
+def _backward_errors(c: NDArray[np.float64], z: NDArray[np.complex128]) -> NDArray[np.float64]:
+    """``|p(z)| / sum |c_i| |z|^i`` at each root estimate (``~1e-15`` for a good root).
+
+    Evaluated in ``1/z`` where ``|z| > 1`` so nothing overflows; shape of ``z``.
+    """
+    n = len(c) - 1
+    big = np.abs(z) > 1.0
+    t = np.where(big, 1.0 / np.where(big, z, 1.0), z)
+    v = t[:, None] ** np.arange(n + 1)
+    cc = np.where(big[:, None], c[::-1][None, :], c[None, :])
+    with np.errstate(invalid="ignore"):
+        return np.abs((v * cc).sum(axis=1)) / (np.abs(v) * np.abs(cc)).sum(axis=1)
+
+
+def _newton_ratio(c: NDArray[np.float64], z: NDArray[np.complex128]) -> NDArray[np.complex128]:
+    """``p(z) / p'(z)`` by Horner's rule, in ``1/z`` where ``|z| > 1``; shape of ``z``."""
+    n = len(c) - 1
+    big = np.abs(z) > 1.0
+    t = np.where(big, 1.0 / np.where(big, z, 1.0), z)
+    val = np.zeros_like(z)
+    der = np.zeros_like(z)
+    for k in range(n + 1):
+        der = der * t + val
+        val = val * t + np.where(big, c[k], c[n - k])
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        return np.where(big, z * val / (n * val - t * der), val / der)
+
+
+def _aberth(c: NDArray[np.float64], z: NDArray[np.complex128], iters: int = 60) -> NDArray[np.complex128]:
+    """All roots of ``sum c_i z^i`` by Aberth–Ehrlich iteration from the estimates ``z``.
+
+    .. math:: z_k \\leftarrow z_k - \\frac{N_k}{1 - N_k \\sum_{j \\ne k} (z_k - z_j)^{-1}},
+        \\qquad N_k = p(z_k)/p'(z_k)
+
+    A root stops moving once its backward error is at round-off level.
+    """
+    z = np.array(z, dtype=complex)
+    for _ in range(iters):
+        todo = _backward_errors(c, z) > 1e-14
+        if not np.any(todo):
+            break
+        ratio = _newton_ratio(c, z)
+        d = z[:, None] - z[None, :]
+        np.fill_diagonal(d, np.inf)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            w = ratio / (1.0 - ratio * (1.0 / d).sum(axis=1))
+        z = np.where(todo & np.isfinite(w), z - w, z)
+    return z
 
 
 def _drop_noise(c: NDArray[np.float64], bound: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -344,17 +398,26 @@ def _exact(tp: TwoPort) -> Verdict:
     # high-frequency limit: z12, z21 -> b_c, so η -> (a - b_c²)/b_c² (∞ when b_c = 0)
     eta_inf = math.inf if g.b_c ** 2 == 0 else (a - g.b_c ** 2) / g.b_c ** 2 if a > 0 else -math.inf
 
-    m = _margins(tp, omega)[2] if omega.size else np.empty(0)
-    # interior minima only: among candidates, those that are local minima of η (roots of N are
-    # kept too: η = 1 there, which matters only if η dips below 1 around them)
-    if m.size:
-        i = int(np.argmin(m))
+    # η at every candidate (critical points of η and crossings η = 1) decides 3c; the reported
+    # minimum is the lowest *local minimum* among them (a stationary inflection is not one)
+    if omega.size:
+        m3 = _margins(tp, np.concatenate([omega, omega * (1 - 1e-4), omega * (1 + 1e-4)]))[2].reshape(3, -1)
+        m = m3[0]
+        lowest = float(m.min())
+        is_min = (m <= m3[1] + 1e-12 * np.abs(m)) & (m <= m3[2] + 1e-12 * np.abs(m))
+    else:
+        m, lowest, is_min = np.empty(0), math.inf, np.empty(0, dtype=bool)
+    if is_min.any():
+        i = int(np.flatnonzero(is_min)[np.argmin(m[is_min])])
         min_eta, w_star = 1.0 + float(m[i]), float(omega[i])
     else:
-        min_eta, w_star = 1.0, 0.0     # no interior extremum: the infimum is the DC limit η → 1
+        min_eta, w_star = 1.0, 0.0     # no interior minimum: the infimum is the DC limit η → 1
+    if lowest < -TOL and lowest < min_eta - 1.0:   # a failing candidate is always the one reported
+        i = int(np.argmin(m))
+        min_eta, w_star = 1.0 + float(m[i]), float(omega[i])
     if eta_inf < min_eta:
         min_eta, w_star = eta_inf, math.inf
-    holds_c = a > 0 and min_eta >= 1.0 - TOL and dc_margin >= -TOL
+    holds_c = a > 0 and lowest >= -TOL and eta_inf >= 1.0 - TOL and dc_margin >= -TOL
     if a > 0 and dc_margin < -TOL and min_eta >= 1.0 - TOL:
         # η < 1 right above DC yet no interior minimum was resolved: report the low end
         min_eta, w_star = 1.0 + dc_margin, 0.0

@@ -89,11 +89,12 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    from .design import check
-    from .model import joint_gains
     from .problem import load_problem
 
-    problem = load_problem(args.problem, args.sets)
+    problem = load_problem(args.problem, args.sets)   # validate before the numerical imports
+    from .design import check
+    from .model import joint_gains
+
     verdicts = check(problem, witness=not args.no_witness)
     stable = all(v.absolutely_stable for v in verdicts.values())
     if args.json:

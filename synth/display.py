@@ -89,11 +89,26 @@ def solve_tables(result: "DesignResult", path: Path) -> None:
         if j.reason:
             con.print(f"  [red]no verified design:[/] {j.reason}")
         if j.simulation:
-            keys = [k for k, v in j.simulation.items() if isinstance(v, (int, float))][:6]
-            con.print("  simulation: " + ", ".join(f"{k} = {j.simulation[k]:.4g}" for k in keys))
+            con.print("  simulation: " + _simulation_text(j.simulation))
     con.print(f"wrote {path}")
 
 
 def _term(t: dict[str, float]) -> str:
     """A termination ``mass·s + damping + stiffness/s`` in readable units."""
     return f"{t['mass']:.3g} kg, {t['damping']:.3g} N·s/m, {t['stiffness']:.4g} N/m"
+
+
+def _simulation_text(sim: dict) -> str:
+    """The time-domain figures a user looks for first, with and without compensation."""
+    def pct(x: object) -> str:
+        return f"{100 * x:.0f} %" if isinstance(x, (int, float)) else "n/a"
+
+    def num(x: object, scale: float = 1.0, unit: str = "") -> str:
+        return f"{x * scale:.3g}{unit}" if isinstance(x, (int, float)) else "n/a"
+
+    parts = [f"inertia cancelled {pct(sim.get('inertia_cancelled'))}",
+             f"friction cancelled {pct(sim.get('friction_cancelled'))}",
+             f"position RMS {num(sim.get('position_rms_m'), 1e3, ' mm')}",
+             f"force RMS {num(sim.get('force_rms_N'), 1, ' N')} (uncompensated {num(sim.get('force_rms_uncompensated_N'), 1, ' N')})",
+             "diverged" if sim.get("diverged") else f"energy growth {num(sim.get('energy_growth_1_per_s'), 1, ' 1/s')}"]
+    return ", ".join(parts)

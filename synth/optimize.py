@@ -12,18 +12,27 @@ an optional force-noise limit (:mod:`synth.noise`), over every corner of the rob
     \\operatorname{Re} z_{22} \\ge \\mu b_s,\\; Q \\ge \\mu a^2 \\;\\; \\forall \\omega > 0,
     \\; \\forall c, \\qquad F_{noise}(g) \\le F_{max}.
 
-The problem is non-convex in ``(k, w0)``, so the search is global in three stages:
+The problem is non-convex in ``(k, w0)`` — and its objective ripples in ``k`` as a lightly
+damped environment's resonance crosses the discrete band points — so the search is global:
 
 1. **coarse grid** over the free ones of ``k, w0, b_c`` (log scale for ``k``, ``w0``); at each
    point the slave feed-forward is the solution of the convex inner problem
    (:mod:`synth.backends.convex`, cvxpy + Clarabel, reweighted toward the log metric), and the
    point is scored by the true objective;
-2. **multi-start NLP**: IPOPT (:mod:`synth.backends.nlp`) over all free gains from the best
-   few, mutually non-adjacent grid points (sorted by objective, then grid index: deterministic);
-3. **exchange**: the best NLP solution goes to the independent checker
-   (:func:`synth.certify.certify_box`); where a condition fails or binds, those frequencies
-   join the constraint sample and IPOPT re-solves from the current design, until the
-   certificate passes.
+2. **dense screen** (:mod:`synth.backends.screen`): objective and sampled constraints of every
+   point of a finer grid over all free gains, vectorised numpy;
+3. **multi-start NLP**: IPOPT (:mod:`synth.backends.nlp`) over all free gains from the best
+   non-adjacent points of both (sorted by objective, then grid index: deterministic).  The
+   starts share a constraint sample that grows by exchange wherever a solution dips below its
+   constraints between samples (refined dense evaluation), and are re-solved;
+4. **exchange with the checker**: the best solution goes to the independent checker
+   (:func:`synth.certify.certify_box`); where a condition fails, those frequencies join the
+   sample and IPOPT re-solves from the current design, until the certificate passes (and the
+   noise limit and margin hold).  If no NLP solution is certified, the best certified convex
+   grid point is returned as ``OPTIMAL_INACCURATE``.
+
+The required margin ``μ`` (``constraints.margin``) is enforced on the sample and checked on a
+refined dense grid; the checker certifies ``μ = 0``.
 
 Compiled problems are kept in ``cache`` keyed by the problem's structure, so sweeps and
 reruns pay the build once.  Nothing here prints; :mod:`synth.design` reports.
@@ -49,11 +58,14 @@ from .problem import GAIN_NAMES, Joint
 OUTER = ("k", "w0", "b_c")
 """Gains of the coarse grid (the others come from the convex inner problem or the NLP)."""
 
-GRID_POINTS = {0: 1, 1: 8, 2: 5, 3: 4}
+GRID_POINTS = {0: 1, 1: 6, 2: 4, 3: 3}
 """Coarse-grid points per outer dimension, by the number of outer dimensions."""
 
-N_STARTS = 3
-"""IPOPT starts (best non-adjacent grid points)."""
+N_STARTS = 2
+"""IPOPT starts from the coarse convex grid (best non-adjacent points)."""
+
+N_SCREEN = 3
+"""IPOPT starts from the dense numpy screen (best mutually distant feasible points)."""
 
 MAX_ROUNDS = 10
 """Exchange rounds (checker-driven) before giving up on a candidate."""
@@ -108,7 +120,7 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None) -> Outcome
         ``OPTIMAL`` with certified gains; ``INFEASIBLE`` when no candidate satisfies the
         constraints; ``NOT_VERIFIED`` when candidates exist but none passes the checker.
     """
-    from .backends import EXTRA_SLOTS, SAFETY, constraint_grid, design_data, padded
+    from .backends import EXTRA_SLOTS, constraint_grid, design_data
 
     t0 = time.perf_counter()
     cache = _CACHE if cache is None else cache
@@ -126,32 +138,21 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None) -> Outcome
     cands = _coarse_grid(joint, data, box, omega, cache, info)
     timings["grid"] = time.perf_counter() - t
 
-    # 2. multi-start NLP; the starts share a constraint sample that grows wherever any start's
-    #    solution dips below its constraints between samples (dense check), before the checker
+    # 2. dense numpy screen: more starts, where the objective's ripple in k hides minima
+    from .backends.screen import screen
+
+    t = time.perf_counter()
+    scr = screen(data, omega)
+    timings["screen"] = time.perf_counter() - t
+    info["screen"] = {"points": int(scr.objective.size), "feasible": int(scr.feasible.sum()),
+                      "best_objective": _num(float(scr.objective[scr.feasible].min())) if scr.feasible.any() else None}
+
+    # 3. multi-start NLP on a shared, growing constraint sample
     t = time.perf_counter()
     nlp = _compiled(cache, ("nlp", data.structure(size), tuple(data.log_scaled(n) for n in data.free)),
                     lambda: _nlp(data, size))
-    starts = _pick_starts(cands, N_STARTS if any(c["feasible"] for c in cands) else 2)
-    points = [_free_values(data, c["gains"]) for c in starts]
-    solved = [nlp.solve(data, x, padded(omega, size)) for x in points]
-    iterations = [r.iterations for r in solved]
-    shared_rounds = 0
-    while shared_rounds < MAX_SHARED:
-        live = _distinct(data, solved)
-        new = [_dense_violations(data, _gains(solved[i].gains), omega, below=-1e-6)[0] for i in live]
-        new_w = np.unique(np.concatenate(new)) if new else np.zeros(0)
-        if new_w.size and len(omega) + CLUSTER.size * new_w.size <= size:
-            new_w = np.unique(np.outer(new_w, CLUSTER).ravel())   # a cluster: the dip moves a little
-        if not new_w.size or len(omega) + new_w.size > size:
-            break
-        omega = np.union1d(omega, new_w)
-        shared_rounds += 1
-        offset = SAFETY * 10.0 ** min(shared_rounds, 2)
-        for i in live:   # re-solve each distinct solution from itself; duplicates follow it
-            r = nlp.solve(data, _free_values(data, solved[i].gains), padded(omega, size), offset=offset,
-                          warm=solved[i])
-            iterations[i] += r.iterations
-            solved = [r if (j == i or _same(data, solved[j], solved[i])) else solved[j] for j in range(len(solved))]
+    starts = _pick_starts(data, cands, scr)
+    solved, iterations, shared_rounds, omega = _multistart(data, nlp, starts, omega, size)
     results = []
     for r in solved:
         g = _gains(r.gains)
@@ -167,7 +168,7 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None) -> Outcome
     info["starts"] = info["nlp"]["starts"]
     info["starts_reaching_best"] = info["nlp"]["starts_reaching_best"]
 
-    # 3. exchange rounds on the best candidates, then the convex candidates as a fallback
+    # 4. exchange rounds with the checker on the best candidates; the convex ones as a fallback
     t = time.perf_counter()
     rounds_total = 0
     found: tuple[Gains, float, Verdict, str] | None = None
@@ -195,9 +196,13 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None) -> Outcome
         info["reason"] = explain_infeasible(data, status)
         return Outcome(None, status, math.nan, info)
     g, j, v, source = found
+    status = Status.OPTIMAL if source == "nlp" else Status.OPTIMAL_INACCURATE
     info["source"] = source
-    info["status"] = Status.OPTIMAL.value
+    info["status"] = status.value
     info["certificate"] = v.certificate
+    info["binding"] = v.binding
+    if v.corner is not None:
+        info["binding_corner"] = v.corner
     if data.noise is not None:
         from .noise import force_noise
 
@@ -205,7 +210,7 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None) -> Outcome
         info["force_noise_rms_N"] = {"master": fn.master, "slave": fn.slave, "limit": data.noise[3]}
     if data.margin > 0:   # the checker certifies mu = 0; the margin is checked on a refined dense grid
         info["margin"] = {"required": data.margin, "dense_min_normalised": _dense_violations(data, g, omega)[1]}
-    return Outcome(g, Status.OPTIMAL, float(j), info)
+    return Outcome(g, status, float(j), info)
 
 
 # --------------------------------------------------------------------------------------------
@@ -249,17 +254,67 @@ def _coarse_grid(joint: Joint, data: Any, box: list[Any], omega: NDArray[np.floa
     return out
 
 
-def _pick_starts(cands: list[dict[str, Any]], n: int) -> list[dict[str, Any]]:
-    """The best ``n`` feasible grid points, no two adjacent (Chebyshev distance ≥ 2 in grid
-    index); infeasible points fill up only when fewer are feasible.  Deterministic."""
-    ranked = sorted(cands, key=lambda c: (not c["feasible"], c["objective"], c["index"]))
-    chosen: list[dict[str, Any]] = []
-    for c in ranked:
-        if len(chosen) == n:
-            break
-        if all(max((abs(a - b) for a, b in zip(c["index"], d["index"])), default=2) >= 2 for d in chosen):
-            chosen.append(c)
+def _pick_starts(data: Any, cands: list[dict[str, Any]], scr: Any) -> list[dict[str, Any]]:
+    """IPOPT starts: the best :data:`N_STARTS` coarse-grid points and the best
+    :data:`N_SCREEN` dense-screen points, each set free of grid neighbours (Chebyshev distance
+    ≥ 2 in grid index) and the screen's also away from the chosen ones (unit-box distance ≥
+    0.08).  Infeasible points are used only when nothing is feasible.  Deterministic: ties are
+    broken by grid index."""
+    def spread(ranked: list[dict[str, Any]], n: int, chosen: list[dict[str, Any]]) -> list[dict[str, Any]]:
+        mine: list[dict[str, Any]] = []
+        for c in ranked:
+            if len(mine) == n:
+                break
+            near_grid = any(max((abs(a - b) for a, b in zip(c["index"], d["index"])), default=2) < 2 for d in mine)
+            near_unit = any(float(np.max(np.abs(c["unit"] - d["unit"]), initial=1.0)) < 0.08 for d in chosen)
+            if not near_grid and not near_unit:
+                mine.append(c)
+        return mine
+
+    for c in cands:
+        c["unit"] = data.to_unit(_free_values(data, c["gains"]))
+    feasible = [c for c in cands if c["feasible"]]
+    order = sorted(feasible or cands, key=lambda c: (c["objective"], c["index"]))
+    chosen = spread(order, N_STARTS if feasible else 2, [])
+    ok = np.flatnonzero(scr.feasible)
+    if ok.size:
+        best = ok[np.lexsort((np.arange(ok.size), scr.objective[ok]))][:400]
+        pool = [{"index": tuple(int(i) for i in scr.index[i]), "gains": scr.gains[i], "objective": float(scr.objective[i]),
+                 "feasible": True, "unit": data.to_unit(_free_values(data, scr.gains[i]))} for i in best]
+        chosen += spread(pool, N_SCREEN, chosen)
     return chosen
+
+
+def _multistart(data: Any, nlp: Any, starts: list[dict[str, Any]], omega: NDArray[np.float64],
+                size: int) -> tuple[list[Any], list[int], int, NDArray[np.float64]]:
+    """IPOPT from every start; then, while any distinct solution dips below its constraints
+    between samples (refined dense check), add a cluster of frequencies around each dip and
+    re-solve the distinct solutions from themselves, a little deeper inside each round.
+
+    Returns the results (one per start), IPOPT iterations per start, the rounds and the grown
+    constraint sample.
+    """
+    from .backends import SAFETY, padded
+
+    solved = [nlp.solve(data, _free_values(data, c["gains"]), padded(omega, size)) for c in starts]
+    iterations = [r.iterations for r in solved]
+    rounds = 0
+    while rounds < MAX_SHARED:
+        live = _distinct(data, solved)
+        new = [_dense_violations(data, _gains(solved[i].gains), omega, below=-1e-6)[0] for i in live]
+        new_w = np.unique(np.concatenate(new)) if new else np.zeros(0)
+        if new_w.size and len(omega) + CLUSTER.size * new_w.size <= size:
+            new_w = np.unique(np.outer(new_w, CLUSTER).ravel())   # a cluster: the dip moves a little
+        if not new_w.size or len(omega) + new_w.size > size:
+            break
+        omega = np.union1d(omega, new_w)
+        rounds += 1
+        offset = SAFETY * 10.0 ** min(rounds, 2)
+        for i in live:   # duplicates of a solution follow it
+            r = nlp.solve(data, _free_values(data, solved[i].gains), padded(omega, size), offset=offset, warm=solved[i])
+            iterations[i] += r.iterations
+            solved = [r if (j == i or _same(data, solved[j], solved[i])) else solved[j] for j in range(len(solved))]
+    return solved, iterations, rounds, omega
 
 
 def _same(data: Any, a: Any, b: Any, tol: float = 1e-4) -> bool:
@@ -352,19 +407,30 @@ def _dense_violations(data: Any, g: Gains, w: NDArray[np.float64], limit: int = 
         dense = np.union1d(dense, np.arange(step, w.max(), step))
     found: list[tuple[float, float]] = []
     worst = math.inf
+    n = len(dense)
     for c in data.stab:
         rows = _normalised_rows(data, g, c, dense)
+        pairs = []
         for k, row in enumerate(rows):
-            inner = np.flatnonzero((row[1:-1] <= row[:-2]) & (row[1:-1] <= row[2:])) + 1
-            for i in [*inner, 0, len(row) - 1]:
-                lo_w, hi_w = dense[max(i - 1, 0)], dense[min(i + 1, len(dense) - 1)]
-                local = np.linspace(lo_w, hi_w, 33)
-                vals = _normalised_rows(data, g, c, local)[k]
-                j = int(np.argmin(vals))
-                v, f = (float(vals[j]), float(local[j])) if vals[j] < row[i] else (float(row[i]), float(dense[i]))
-                worst = min(worst, v)
-                if v < below:
-                    found.append((v, f))
+            worst = min(worst, float(row.min()))
+            if np.ptp(row) <= 1e-12 * max(1.0, abs(float(row[0]))):
+                continue                     # constant (3a/3b without delay): nothing between samples
+            idx = np.flatnonzero((row[1:-1] < row[:-2]) & (row[1:-1] <= row[2:])) + 1
+            idx = np.concatenate([idx, [0, n - 1]])
+            idx = idx[np.argsort(row[idx], kind="stable")][:24]     # the lowest minima only
+            pairs += [(k, int(i)) for i in idx]
+        if not pairs:
+            continue
+        lo = dense[np.maximum([i - 1 for _, i in pairs], 0)]
+        hi = dense[np.minimum([i + 1 for _, i in pairs], n - 1)]
+        local = lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, 33)[None, :]
+        fine = _normalised_rows(data, g, c, local)
+        for p_i, (k, _) in enumerate(pairs):
+            j = int(np.argmin(fine[k][p_i]))
+            v, f = float(fine[k][p_i, j]), float(local[p_i, j])
+            worst = min(worst, v)
+            if v < below:
+                found.append((v, f))
     found.sort()
     return np.array(sorted({f for _, f in found[:limit]}), dtype=float), worst
 

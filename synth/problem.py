@@ -1,10 +1,10 @@
 """Problem files: the validated description of a teleoperator design task.
 
-A problem YAML (DESIGN.md §4) is read with :func:`yaml.safe_load` only, then validated by the
-pydantic models below (``extra="forbid"``, strict numbers: a quoted ``"5"`` is an error, not a
-number).  Every quantity is in SI units: kg, N·s/m, N/m, rad/s, s, Hz only where the key says
-``_hz``.  Any failure becomes one :class:`~synth.errors.InputError` sentence such as
-``robot.slave.damping: must be >= 0, got -3``.
+A problem YAML (DESIGN.md §4) is read with a ``yaml.SafeLoader`` only (one that also reads ``1e3``
+as a number), then validated by the pydantic models below (``extra="forbid"``, strict numbers: a
+quoted ``"5"`` is an error, not a number).  Every quantity is in SI units: kg, N·s/m, N/m, rad/s,
+s, Hz only where the key says ``_hz``.  Any failure becomes one :class:`~synth.errors.InputError`
+sentence such as ``robot.slave.damping: must be >= 0, got -3``.
 
 A problem holds one joint (top-level ``robot`` and ``controller``) or several (``joints:``, each
 with its own ``robot`` and ``controller`` and optionally its own ``environments``,
@@ -210,11 +210,19 @@ class Controller(_Model):
             raise ValueError(f"lists a gain twice, got {v}")
         return v
 
+    @model_validator(mode="after")
+    def _delay_needs_rate(self) -> "Controller":
+        if self.delay_s > 0 and self.rate_hz is None:
+            raise ValueError(f"delay_s: needs controller.rate_hz (the delay model is that of a sampled "
+                             f"controller; without rate_hz the controller is continuous), got {self.delay_s!r}")
+        return self
+
     @property
     def tau(self) -> float:
-        """Loop delay of the sampled-controller model, s (0 when continuous)."""
+        """Loop delay of the sampled-controller model, s: ``1/(2 rate_hz) + delay_s``, 0 when
+        continuous (no ``rate_hz``)."""
         if self.rate_hz is None:
-            return self.delay_s
+            return 0.0
         return 0.5 / self.rate_hz + self.delay_s
 
 

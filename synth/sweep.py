@@ -538,33 +538,6 @@ def _clock(seconds: float) -> str:
 # Summary and CLI
 
 
-def summary(outcome: SweepOutcome) -> dict[str, Any]:
-    """The JSON summary of a sweep (``--json``)."""
-    df = outcome.frame
-    by_status = {str(k): int(v) for k, v in df["status"].value_counts().items()} if len(df) else {}
-    joints: dict[str, Any] = {}
-    for name in outcome.sweep.joints:
-        sub = df[df["joint"] == name] if len(df) else df
-        ok = sub[sub["status"].isin(["optimal", "optimal_inaccurate"])] if len(sub) else sub
-        entry: dict[str, Any] = {"rows": int(len(sub)), "verified": int(len(ok))}
-        for col in ("inertia_cancellation", "objective"):
-            vals = ok[col].dropna() if len(ok) else ok
-            entry[col] = ({"min": float(vals.min()), "median": float(vals.median()), "max": float(vals.max())}
-                          if len(vals) else None)
-        if len(ok):
-            best = ok.loc[ok["inertia_cancellation"].idxmax()]
-            entry["best_inertia_cancellation_at"] = {c: _plain(best[c]) for c in outcome.sweep.input_columns}
-        joints[name] = entry
-    return {"sweep": outcome.sweep.name, "base": str(outcome.sweep.base_path), "method": outcome.sweep.spec.method,
-            "points": len(outcome.sweep.points), "rows": int(len(df)),
-            "complete": int(df["point_key"].nunique()) == len(outcome.sweep.points) if len(df) else False,
-            "computed": outcome.computed, "reused": outcome.reused, "dropped_stale_rows": outcome.dropped,
-            "by_status": by_status, "joints": joints, "elapsed_s": round(outcome.elapsed_s, 3),
-            "points_per_s": _plain(outcome.points_per_s), "where": outcome.where,
-            "interrupted": outcome.interrupted, "parquet": str(outcome.parquet),
-            "figures": [str(p) for p in outcome.figures]}
-
-
 def summary_figures(df: "pd.DataFrame", out_dir: Path | str, name: str | None = None,
                     inputs: list[str] | None = None) -> list[Path]:
     """Summary plots of a sweep table as PNG files in ``out_dir``; see :mod:`synth.sweep_plots`."""
@@ -587,9 +560,11 @@ def run_cli(args: Any) -> int:
         console().print(f"[bold]synth sweep[/] {sweep.name}: {len(sweep.points)} points × {len(sweep.joints)} "
                         f"joint{'s' if len(sweep.joints) != 1 else ''} of {sweep.base_path.name}, method {sweep.spec.method}")
     outcome = run_sweep(sweep, out, workers=args.workers, scheduler=args.scheduler, resume=args.resume, progress=True)
+    from .sweep_plots import summary, summary_table
+
     if outcome.interrupted:  # be quick: no figures, no table
-        info = summary(outcome)
         if args.json:
+            info = summary(outcome)
             sys.stdout.write(json.dumps(info, indent=2, allow_nan=False) + "\n")
         saved = int(outcome.frame["point_key"].nunique()) if len(outcome.frame) else 0
         sys.stderr.write(f"interrupted: {saved} of {len(sweep.points)} points are saved in {outcome.parquet}; "
@@ -601,15 +576,5 @@ def run_cli(args: Any) -> int:
     if args.json:
         sys.stdout.write(json.dumps(info, indent=2, allow_nan=False) + "\n")
     else:
-        from .sweep_plots import summary_table
-
         summary_table(outcome.frame, info)
     return 0
-
-
-def _plain(x: Any) -> Any:
-    if hasattr(x, "item"):
-        x = x.item()
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x

@@ -1,4 +1,4 @@
-"""Summary of a sweep table: PNG figures (matplotlib Agg) and a rich terminal table.
+"""Summary of a sweep table: PNG figures (matplotlib Agg), the JSON summary and a rich table.
 
 The figures show what a lab wants from a family of robots: how much of the slave's inertia the
 certified design can cancel (``m_s_ff / m_s``), and the transparency objective, against the swept
@@ -14,6 +14,8 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     import pandas as pd
+
+    from .sweep import SweepOutcome
 
 OK = ("optimal", "optimal_inaccurate")
 
@@ -157,6 +159,33 @@ def _log_axis(ax: Any, values: Any, which: str = "x") -> None:
         (ax.set_xscale if which == "x" else ax.set_yscale)("log")
 
 
+def summary(outcome: "SweepOutcome") -> dict[str, Any]:
+    """The JSON summary of a sweep (``--json``)."""
+    df = outcome.frame
+    by_status = {str(k): int(v) for k, v in df["status"].value_counts().items()} if len(df) else {}
+    joints: dict[str, Any] = {}
+    for name in outcome.sweep.joints:
+        sub = df[df["joint"] == name] if len(df) else df
+        ok = sub[sub["status"].isin(["optimal", "optimal_inaccurate"])] if len(sub) else sub
+        entry: dict[str, Any] = {"rows": int(len(sub)), "verified": int(len(ok))}
+        for col in ("inertia_cancellation", "objective"):
+            vals = ok[col].dropna() if len(ok) else ok
+            entry[col] = ({"min": float(vals.min()), "median": float(vals.median()), "max": float(vals.max())}
+                          if len(vals) else None)
+        if len(ok) and ok["inertia_cancellation"].notna().any():
+            best = ok.loc[ok["inertia_cancellation"].idxmax()]
+            entry["best_inertia_cancellation_at"] = {c: _plain(best[c]) for c in outcome.sweep.input_columns}
+        joints[name] = entry
+    return {"sweep": outcome.sweep.name, "base": str(outcome.sweep.base_path), "method": outcome.sweep.spec.method,
+            "points": len(outcome.sweep.points), "rows": int(len(df)),
+            "complete": int(df["point_key"].nunique()) == len(outcome.sweep.points) if len(df) else False,
+            "computed": outcome.computed, "reused": outcome.reused, "dropped_stale_rows": outcome.dropped,
+            "by_status": by_status, "joints": joints, "elapsed_s": round(outcome.elapsed_s, 3),
+            "points_per_s": _plain(outcome.points_per_s), "where": outcome.where,
+            "interrupted": outcome.interrupted, "parquet": str(outcome.parquet),
+            "figures": [str(p) for p in outcome.figures]}
+
+
 def summary_table(df: "pd.DataFrame", info: dict[str, Any]) -> None:
     """Print the end-of-sweep summary: statuses, then per joint the spread of the results."""
     from rich.table import Table
@@ -199,3 +228,10 @@ def summary_table(df: "pd.DataFrame", info: dict[str, Any]) -> None:
                   + (f", {info['reused']} kept from before" if info["reused"] else ""))
     con.print(f"wrote {info['parquet']}" + "".join(f"\n      {p}" for p in info["figures"]))
 
+
+def _plain(x: Any) -> Any:
+    if hasattr(x, "item"):
+        x = x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x

@@ -21,10 +21,13 @@ ranges)::
         robot.slave.mass: [0.5, 0.9]
         robot.slave.damping: {low: 0.3, high: 3.0, scale: log}
 
-Each point is a list of ``path=value`` overrides for :func:`synth.problem.load_problem`; a
-point's identity is a hash of its inputs (:attr:`Point.key`), which is what ``--resume`` uses.
-The first point is loaded before any work starts, so a mistyped path or a value the problem
-schema rejects is an :class:`~synth.errors.InputError` naming the sweep-file field.
+A grid value may be any YAML value the problem accepts at that path: a number, a string, a
+``[lo, hi]`` range (a robust design over the box), a mapping.  Each point is a list of
+``path=value`` overrides for :func:`synth.problem.load_problem`; a point's identity is a hash of
+its inputs (:attr:`Point.key`), which is what ``--resume`` uses.  The first point is loaded
+before any work starts, so a mistyped path or a value the problem schema rejects there is an
+:class:`~synth.errors.InputError` naming the sweep-file field; a later point that fails becomes a
+row with its status and error, not a failed sweep.
 """
 
 from __future__ import annotations
@@ -306,8 +309,14 @@ def load_sweep(source: str | Path) -> Sweep:
 
 def _sweep_sentence(exc: ValidationError) -> str:
     """Like :func:`synth.problem._sentence`, but an unknown key lists the sweep file's own keys."""
-    extra = next((e for e in exc.errors(include_url=False) if e["type"] == "extra_forbidden"), None)
+    errors = exc.errors(include_url=False)
+    extra = next((e for e in errors if e["type"] == "extra_forbidden"), None)
     if extra is None:
+        first = errors[0]
+        if first["type"] == "string_pattern_mismatch" and "[key]" in first["loc"]:
+            where = ".".join(str(p) for p in first["loc"] if p != "[key]" and p != first["input"])
+            return (f"{where}: {first['input']!r} is not a dotted problem path (names of letters, digits and _ "
+                    "joined by '.', e.g. robot.slave.damping or joints.0.robot.slave.mass)")
         return _sentence(exc)
     loc = tuple(extra["loc"])
     model: type[BaseModel] = SweepFile

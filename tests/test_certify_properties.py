@@ -22,7 +22,7 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 
 from synth.certify import _tail_start, certify, eta, margins
@@ -239,6 +239,13 @@ def rollett_k(z: tuple[complex, complex, complex, complex], z01: float, z02: flo
     return float(num) / (2 * math.sqrt(float((m12 * m21).abs2())))
 
 
+def _kind(v, ref: Reference) -> str:  # type: ignore[no-untyped-def]
+    """A label for hypothesis' statistics: which side of the boundary, and what binds."""
+    if ref.margin < NEAR:
+        return "within 1e-6 of the boundary (not compared)"
+    return "stable" if v.absolutely_stable else f"unstable, {v.binding} binding"
+
+
 # --------------------------------------------------------------------------------------------
 # the exact certificate against a 10⁶-point dense grid (continuous controller)
 
@@ -249,11 +256,14 @@ def test_exact_certificate_agrees_with_dense_grid(tp: TwoPort) -> None:
     v = certify(tp)
     assert v.certificate == "exact"
     ref = reference(tp, W_DENSE, S_DENSE, INV_S_DENSE)
+    event(_kind(v, ref))
     if ref.margin >= NEAR:
         assert v.absolutely_stable is ref.stable, (v.message, ref)
-    # the certificate never misses a minimum the grid sees (it is the global minimum)
+    # the certificate never misses a minimum the grid sees (it is the global minimum); 1e-7
+    # allows for flat minima located from polynomial roots (e.g. η ≈ -1 with m_ff w0 ≫ b), a
+    # missed minimum is off by far more
     if math.isfinite(ref.eta_min):
-        assert v.min_eta <= ref.eta_min + 1e-9 * max(1.0, abs(ref.eta_min)), (v.message, ref)
+        assert v.min_eta <= ref.eta_min + 1e-7 * max(1.0, abs(ref.eta_min)), (v.message, ref)
     # and what it reports is η at the frequency it reports
     if 0 < v.worst_frequency_rad_s < math.inf and math.isfinite(v.min_eta) and v.binding == "3c":
         assert eta(tp, np.array([v.worst_frequency_rad_s]))[0] == pytest.approx(v.min_eta, rel=1e-9, abs=1e-9)
@@ -272,6 +282,7 @@ def test_grid_certificate_agrees_with_dense_grid(tp: TwoPort) -> None:
     w = delay_grid(tp)
     s = 1j * w
     ref = reference(tp, w, s, 1.0 / s)
+    event(_kind(v, ref))
     if ref.margin >= NEAR:
         assert v.absolutely_stable is ref.stable, (v.message, ref)
     if ref.stable and math.isfinite(ref.eta_min) and ref.w_min <= _tail_start(tp):   # beyond: proved, not searched

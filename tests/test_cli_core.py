@@ -137,9 +137,10 @@ def test_check_exit_codes_and_json(run_cli) -> None:  # type: ignore[no-untyped-
 
 def test_check_table_exit_codes(run_cli) -> None:  # type: ignore[no-untyped-def]
     ok = run_cli("check", EXAMPLE)
-    bad = run_cli("check", EXAMPLE, "--set", "controller.gains.m_s_ff=0.66", "--no-witness")
-    assert (ok.returncode, bad.returncode) == (0, 1)
+    bad = run_cli("check", EXAMPLE, "--set", "controller.gains.m_s_ff=0.66")        # with the witness search
+    assert (ok.returncode, bad.returncode) == (0, 1), bad.stderr
     assert "absolutely stable" in ok.stdout and "3c fails" in bad.stdout
+    assert "Traceback" not in ok.stderr + bad.stderr
 
 
 def test_check_sampled_1khz_binding_3a(run_cli) -> None:  # type: ignore[no-untyped-def]
@@ -165,7 +166,9 @@ def test_solve_paper_rules_json(run_cli, tmp_path: Path) -> None:  # type: ignor
     assert joint["inertia_cancellation"] == pytest.approx(joint["gains"]["m_s_ff"] / 0.7, rel=1e-12)
     ver = joint["verification"]
     assert ver["absolutely_stable"] is True and ver["certificate"] == "exact"
-    assert ver["min_eta"] > 1 and ver["worst_frequency_rad_s"] > 0
+    # rule (14) leaves η monotone: it rises from its DC limit 1, so that limit is the minimum
+    assert ver["min_eta"] == 1.0 and ver["worst_frequency_rad_s"] == 0.0
+    assert 0.5 < ver["margin"] <= 1.0
     assert "simulation" in ver
     assert isinstance(data["versions"], dict) and "numpy" in data["versions"]
     written = json.loads((tmp_path / "result.json").read_text(encoding="utf-8"))

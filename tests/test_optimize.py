@@ -16,12 +16,12 @@ from synth.backends import constraint_grid, design_data, padded
 from synth.backends import convex as cvx
 from synth.backends import nlp as nlpmod
 from synth.certify import certify, certify_box
-from synth.design import paper_rules_gains
 from synth.errors import Status
 from synth.model import Gains, Plant, TwoPort, plants
 from synth.objective import objective
 from synth.optimize import brute_force, optimize_joint
 from synth.problem import load_problem
+from synth.rules import paper_rule
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ROOT / "problems"
@@ -55,10 +55,7 @@ def test_optimize_is_certified_and_beats_both_baselines(name: str, index: int) -
     assert certify_box(box, out.gains, j.controller.tau).absolutely_stable
     assert out.objective == pytest.approx(objective(j, out.gains, box), rel=1e-12)
     g = out.gains
-    paper = paper_rules_gains(j).with_(k=g.k, w0=g.w0)
     worst = min(box, key=lambda p: p.b_m * p.b_s)
-    from synth.rules import paper_rule
-
     paper = Gains(k=g.k, w0=g.w0, m_s_ff=paper_rule(worst, g.k, g.w0), b_c=j.controller.gains.b_c)
     none = Gains(k=g.k, w0=g.w0, b_c=j.controller.gains.b_c)
     assert out.objective < objective(j, paper, box)
@@ -270,3 +267,31 @@ def test_nlp_objective_matches_the_numpy_metric(metric: str) -> None:
     assert r.status.has_solution
     g = Gains(**dict(zip(("k", "w0", "m_m_ff", "b_m_ff", "m_s_ff", "b_s_ff", "b_c"), r.gains)))
     assert r.objective == pytest.approx(objective(j, g, plants(j)), rel=1e-6)
+
+
+def test_optimize_alone_on_m_s_ff_lands_on_the_exact_boundary() -> None:
+    """With only m_s_ff free at the paper's k, w0, the most transparent design is the largest
+    certified inertia cancellation: DESIGN.md's 0.6488 kg (rule (14) allows 0.096 kg)."""
+    j = _joints("paper_example", ["controller.free=[m_s_ff]", "controller.gains.m_s_ff=0.0"])[0]
+    out = optimize_joint(j)
+    assert out.status == Status.OPTIMAL
+    assert out.gains.k == 1000.0 and out.gains.w0 == pytest.approx(2 * math.pi * 12)
+    assert out.gains.m_s_ff == pytest.approx(0.6488, abs=5e-4)
+    over = out.gains.with_(m_s_ff=out.gains.m_s_ff + 2e-3)
+    assert not certify(TwoPort(plants(j)[0], over)).absolutely_stable
+
+
+@pytest.mark.parametrize("metric", ["log", "magnitude_db", "relative", "worst_case"])
+def test_convex_inner_solves_every_metric_and_improves_on_no_feedforward(metric: str) -> None:
+    j = _joints("opt_robust_box", [f"objective.metric={metric}", "objective.points=12"])[0]
+    data = design_data(j)
+    w = constraint_grid(data)
+    inner = cvx.ConvexInner(data, len(w))
+    g = data.fixed.copy()
+    g[0], g[1] = 800.0, 50.0
+    r = inner.solve(data, g, w, iterations=3)
+    assert r.status.has_solution
+    assert data.lo[2] <= r.gains[4] <= data.hi[2] and data.lo[3] <= r.gains[5] <= data.hi[3]
+    chosen = Gains(**dict(zip(("k", "w0", "m_m_ff", "b_m_ff", "m_s_ff", "b_s_ff", "b_c"), r.gains)))
+    box = plants(j)
+    assert objective(j, chosen, box) < objective(j, Gains(k=800.0, w0=50.0), box)

@@ -88,6 +88,7 @@ def test_base_is_relative_to_the_sweep_file(tmp_path):
     ({}, "give exactly one of grid"),
     ({"grid": {"robot.slave.mass": [1.0]}, "samples": {"n": 2, "ranges": {"robot.slave.mass": [0.1, 1]}}},
      "give exactly one of grid"),
+    ({"grid": {"robot slave.mass": [1.0]}}, "grid: 'robot slave.mass' is not a dotted problem path"),
     ({"grid": {"robot.slave.mass": []}}, "grid.robot.slave.mass: must be [lo, hi]"),
     ({"grid": {"robot.slave.mass": 0.5}}, "grid.robot.slave.mass: must be a list, got 0.5"),
     ({"grid": {"robot.master.dampng": [1.0]}}, "grid.robot.master.dampng: the base problem rejects"),

@@ -186,9 +186,9 @@ class ConvexInner:
         n_w = normaliser(data, omega)
         for c, t in zip(data.stab, terms):
             re11, re22 = t["z11"].real, t["z22"].real
-            if np.any(re11 < mu * c[1]) or np.any(re22 < mu * c[3]):
-                return ConvexResult(Status.INFEASIBLE, g, 0, time.perf_counter() - t0)
             a = 2.0 * re11 * re22
+            if np.any(re11 < mu * c[1]) or np.any(re22 < mu * c[3]) or np.any(a <= 0):
+                return ConvexResult(Status.INFEASIBLE, g, 0, time.perf_counter() - t0)
             p0 = t["z12"] * t["z21"]
             basis = np.stack([t["z12"] * t["dm" if n == "m_s_ff" else "db"] for n in self.inner], axis=1)
             lam = a * a / n_w    # row scale: the row then reads Q/N >= mu a²/N (order one)

@@ -96,11 +96,6 @@ class NlpResult:
     lam_g: NDArray[np.float64] | None = None
 
 
-WARM = {"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound_push": 1e-8,
-        "warm_start_mult_bound_push": 1e-8, "warm_start_slack_bound_push": 1e-8}
-"""IPOPT options of the warm solver that re-solves from a previous primal-dual solution."""
-
-
 # --- complex arithmetic on (re, im) pairs of SX ---------------------------------------------
 
 def _mul(a: tuple[Any, Any], b: tuple[Any, Any]) -> tuple[Any, Any]:
@@ -129,12 +124,16 @@ class NlpProblem:
         Fixes the structure (free gains, counts, metric, robust aggregation, noise).
     n_omega : int
         Number of constraint-frequency slots.
+    ipopt : dict, optional
+        Extra IPOPT options (defaults: ``tol`` 1e-9, ``mu_init`` 1e-4 so that a start near
+        the constraint boundary is not pushed far into the interior first).
     """
 
     def __init__(self, data: DesignData, n_omega: int, ipopt: dict[str, Any] | None = None) -> None:
         import casadi as ca
 
         self.n_omega = n_omega
+        self.delayed = data.tau > 0   # without delay Re z11, Re z22 are constant: one row each
         nf, nc, ne, nb = len(data.free), len(data.corners), len(data.env), len(data.band)
         self.log_flags = tuple(data.log_scaled(n) for n in data.free)
         y = ca.SX.sym("y", nf)
@@ -210,9 +209,10 @@ class NlpProblem:
             a = 2 * z11[0] * z22[0]
             p = _mul(z12, z21)
             q = a * a - 2 * a * p[0] - p[1] * p[1] - mu * a * a
-            stab += [z11[0] / ca.fmax(b_m, 1e-9) - mu, z22[0] / ca.fmax(b_s, 1e-9) - mu, q / syms["norm"]]
+            r11, r22 = (z11[0], z22[0]) if self.delayed else (z11[0][0], z22[0][0])
+            stab += [r11 / ca.fmax(b_m, 1e-9) - mu, r22 / ca.fmax(b_s, 1e-9) - mu, q / syms["norm"]]
         cons = [ca.vertcat(*stab)]
-        n_stab = 3 * ns * n_omega
+        n_stab = ns * ((3 if self.delayed else 1) * n_omega + (0 if self.delayed else 2))
         n_noise = 0
         if data.noise is not None:
             cons.append(self._noise(ca, g, syms["noise"]))
@@ -223,12 +223,11 @@ class NlpProblem:
         xvar = ca.vertcat(y, eps)
         self.n_free, self.n_eps = nf, int(eps.numel())
         opts = {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes", "max_iter": 300, "tol": 1e-9,
-                                                "acceptable_tol": 1e-6, "acceptable_iter": 5, **(ipopt or {})}}
-        nlp = {"x": xvar, "p": par, "f": goal, "g": gvec}
-        self.solver = ca.nlpsol("synth_design", "ipopt", nlp, opts)
-        warm = {**opts, "ipopt": {**opts["ipopt"], **WARM}}
-        self.warm_solver = ca.nlpsol("synth_design_warm", "ipopt", nlp, warm)
-        self.corner_fn = ca.Function("corner_values", [y, par], [ca.vertcat(*self._epi_start(ca, data, zs, syms))])
+                                                "acceptable_tol": 1e-6, "acceptable_iter": 5, "mu_init": 1e-4,
+                                                **(ipopt or {})}}
+        self.solver = ca.nlpsol("synth_design", "ipopt", {"x": xvar, "p": par, "f": goal, "g": gvec}, opts)
+        self.corner_fn = ca.Function("corner_values", [y, par], [ca.vertcat(*self._epi_start(ca, data, zs, syms))]) \
+            if self.n_eps else None
 
     # ----------------------------------------------------------------------------------------
 
@@ -301,7 +300,8 @@ class NlpProblem:
         """Solve from the free-gain values ``start`` (shape (n_free,)) with constraint
         frequencies ``omega`` (shape (n_omega,)); ``offset`` is the strict-interior distance
         ``ε`` asked of the normalised 3c form (and of 3a/3b).  With ``warm`` (an earlier result
-        of this problem) IPOPT restarts from its primal-dual point instead (``start`` ignored).
+        of this problem) IPOPT restarts from its primal point, epigraph variables included
+        (``start`` ignored).
 
         Returns
         -------
@@ -318,13 +318,9 @@ class NlpProblem:
         lbx = np.concatenate([np.zeros(self.n_free), np.zeros(self.n_eps)])
         ubx = np.concatenate([np.ones(self.n_free), np.full(self.n_eps, np.inf)])
         try:
-            if warm is not None and warm.primal is not None:
-                solver = self.warm_solver
-                sol = solver(x0=warm.primal, lam_x0=warm.lam_x, lam_g0=warm.lam_g, p=par, lbx=lbx, ubx=ubx,
-                             lbg=lbg, ubg=ubg)
-            else:
-                solver = self.solver
-                sol = solver(x0=np.concatenate([y0, eps0]), p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            x0 = warm.primal if warm is not None and warm.primal is not None else np.concatenate([y0, eps0])
+            solver = self.solver
+            sol = solver(x0=x0, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
             stats = solver.stats()
             ret = str(stats.get("return_status", "unknown"))
             x = np.asarray(sol["x"]).ravel()

@@ -1,0 +1,189 @@
+"""Dense numpy screen of the design space, to seed the NLP's starts.
+
+The objective is rippled in ``k``: a lightly damped environment's resonance with the robot
+sweeps across the discrete band points as the coupling stiffens, so ``J`` has many shallow
+local minima that a coarse grid and a local solver can miss.  The screen evaluates, fully
+vectorised, every point of a dense grid over the free gains — objective (over every corner of
+the box) and the sampled constraints 3a–3c with margin (at the least damped corner) and the
+force-noise limit — and :mod:`synth.optimize` starts IPOPT from the best, mutually distant,
+feasible points.  Nothing here is a certificate.
+
+For each combination of the gains that shape ``z11``, ``z12``, ``z22`` (``k, w0, b_c`` and
+the master feed-forward) the slave feed-forward ``x`` enters ``z21 = z21⁰ + x·(D s F2, D F1)``
+linearly, so all inner combinations are one broadcast.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..problem import GAIN_NAMES
+from . import DesignData, noise_nodes
+
+COUNTS = {"k": 24, "w0": 12, "b_c": 5, "m_m_ff": 4, "b_m_ff": 4, "m_s_ff": 20, "b_s_ff": 7}
+"""Grid points per free gain (log-spaced for k and w0)."""
+
+WORK = 4.0e6
+"""Budget of complex evaluations: points × (corners · band · environments + constraint
+frequencies).  The axes are thinned (feed-forward first, then w0, then k) to fit it."""
+
+INNER = ("m_s_ff", "b_s_ff")
+
+
+@dataclass(frozen=True)
+class Screen:
+    """Every screened point.
+
+    Attributes
+    ----------
+    gains : ndarray, shape (n, 7)
+    objective : ndarray, shape (n,)
+    feasible : ndarray of bool, shape (n,)
+    index : ndarray of int, shape (n, n_free)
+        Grid index of each point along each free gain (``data.free`` order).
+    """
+
+    gains: NDArray[np.float64]
+    objective: NDArray[np.float64]
+    feasible: NDArray[np.bool_]
+    index: NDArray[np.int64]
+
+
+def axes(data: DesignData, n_omega: int) -> dict[str, NDArray[np.float64]]:
+    """Grid values of each free gain, thinned to the :data:`WORK` budget (the longest axis
+    other than ``k`` first: the objective's ripple in ``k`` needs the finest grid)."""
+    counts = {n: COUNTS[n] for n in data.free}
+    per_point = len(data.corners) * len(data.band) * len(data.env) + n_omega
+    floor = {"k": 12, "w0": 6}
+    while math.prod(counts.values()) * per_point > WORK:
+        thinnable = [n for n in counts if n != "k" and counts[n] > floor.get(n, 3)]
+        if not thinnable:
+            thinnable = [n for n in counts if counts[n] > floor.get(n, 3)]
+        if not thinnable:
+            break
+        name = max(thinnable, key=lambda n: (counts[n], -data.free.index(n)))
+        counts[name] = max(floor.get(name, 3), int(counts[name] * 0.7))
+    out = {}
+    for i, name in enumerate(data.free):
+        lo, hi = data.lo[i], data.hi[i]
+        out[name] = np.geomspace(lo, hi, counts[name]) if data.log_scaled(name) else np.linspace(lo, hi, counts[name])
+    return out
+
+
+def screen(data: DesignData, omega: NDArray[np.float64]) -> Screen:
+    """Objective and sampled feasibility on the dense grid of :func:`axes`.
+
+    Parameters
+    ----------
+    data : DesignData
+    omega : ndarray, shape (n_omega,)
+        Constraint sample frequencies, rad/s.
+
+    Returns
+    -------
+    Screen
+    """
+    ax = axes(data, len(omega))
+    inner = [n for n in data.free if n in INNER]
+    outer = [n for n in data.free if n not in INNER]
+    inner_grid = np.array(list(itertools.product(*[ax[n] for n in inner]))) if inner else np.zeros((1, 0))
+    inner_idx = np.array(list(itertools.product(*[range(len(ax[n])) for n in inner])), dtype=int) \
+        if inner else np.zeros((1, 0), dtype=int)
+    pos = {n: data.free.index(n) for n in data.free}
+    gains, objs, feas, idx = [], [], [], []
+    for oi in itertools.product(*[range(len(ax[n])) for n in outer]):
+        g = data.fixed.copy()
+        for n, i in zip(outer, oi):
+            g[GAIN_NAMES.index(n)] = ax[n][i]
+        for n in inner:
+            g[GAIN_NAMES.index(n)] = 0.0
+        cand = np.repeat(g[None, :], len(inner_grid), axis=0)
+        for c, n in enumerate(inner):
+            cand[:, GAIN_NAMES.index(n)] = inner_grid[:, c]
+        ok = _feasible(data, g, inner, inner_grid, omega)
+        j = _objective(data, g, inner, inner_grid)
+        full = np.zeros((len(inner_grid), len(data.free)), dtype=int)
+        for n, i in zip(outer, oi):
+            full[:, pos[n]] = i
+        for c, n in enumerate(inner):
+            full[:, pos[n]] = inner_idx[:, c]
+        gains.append(cand), objs.append(j), feas.append(ok), idx.append(full)
+    return Screen(np.concatenate(gains), np.concatenate(objs), np.concatenate(feas), np.concatenate(idx))
+
+
+def _parts(g: NDArray[np.float64], corner: NDArray[np.float64], w: NDArray[np.float64], tau: float,
+           inner: list[str]) -> tuple[NDArray[np.complex128], ...]:
+    """``z11, z12, z21⁰, z22`` and the inner basis ``(D s F2, D F1)`` at ``s = jω``."""
+    k, w0, m_m_ff, b_m_ff, m_s_ff, b_s_ff, b_c = g
+    m_m, b_m, m_s, b_s = corner
+    s = 1j * w
+    f1 = 1.0 / (1.0 + s / w0)
+    d = np.exp(-s * tau)
+    c = k / s + b_c
+    z21 = d * ((0.0 if "m_s_ff" in inner else m_s_ff) * s * f1 * f1 + (0.0 if "b_s_ff" in inner else b_s_ff) * f1 + c)
+    basis = {"m_s_ff": d * s * f1 * f1, "b_s_ff": d * f1}
+    return (m_m * s + b_m + d * c, d * (m_m_ff * s * f1 * f1 + b_m_ff * f1 + c), z21, m_s * s + b_s + d * c,
+            np.stack([basis[n] for n in inner]) if inner else np.zeros((0, len(w))))
+
+
+def _feasible(data: DesignData, g: NDArray[np.float64], inner: list[str], x: NDArray[np.float64],
+              omega: NDArray[np.float64]) -> NDArray[np.bool_]:
+    mu = data.margin
+    ok = np.ones(len(x), dtype=bool)
+    for corner in data.stab:
+        z11, z12, z21, z22, basis = _parts(g, corner, omega, data.tau, inner)
+        if np.any(z11.real < mu * corner[1]) or np.any(z22.real < mu * corner[3]):
+            return np.zeros(len(x), dtype=bool)
+        a = 2 * z11.real * z22.real
+        p = z12[None, :] * (z21[None, :] + x @ basis)
+        q = (1 - mu) * a * a - 2 * a * p.real - p.imag ** 2
+        ok &= np.all(q >= 0, axis=1)
+    if data.noise is not None:
+        ok &= _noise_ok(data, g, inner, x)
+    return ok
+
+
+def _noise_ok(data: DesignData, g: NDArray[np.float64], inner: list[str], x: NDArray[np.float64]) -> NDArray[np.bool_]:
+    q_m, q_s, rate, limit = data.noise  # type: ignore[misc]
+    k, w0, m_m_ff, b_m_ff, m_s_ff, b_s_ff, b_c = g
+    theta, wq = noise_nodes()
+    c = w0 / math.tan(w0 / (2.0 * rate))
+    sd = 1j * c * np.tan(theta / 2.0)
+    v = sd * w0 / (sd + w0)
+    acc = v * v
+    var_c = float(wq @ np.abs(b_c * v + k) ** 2)
+    master = q_s ** 2 / 12 * float(wq @ np.abs(m_m_ff * acc + (b_m_ff + b_c) * v + k) ** 2) + q_m ** 2 / 12 * var_c
+    m = x[:, inner.index("m_s_ff")] if "m_s_ff" in inner else np.full(len(x), m_s_ff)
+    b = x[:, inner.index("b_s_ff")] if "b_s_ff" in inner else np.full(len(x), b_s_ff)
+    h = m[:, None] * acc[None, :] + (b[:, None] + b_c) * v[None, :] + k
+    slave = q_m ** 2 / 12 * (np.abs(h) ** 2 @ wq) + q_s ** 2 / 12 * var_c
+    return (master <= limit ** 2) & (slave <= limit ** 2)
+
+
+def _objective(data: DesignData, g: NDArray[np.float64], inner: list[str], x: NDArray[np.float64]) -> NDArray[np.float64]:
+    s = 1j * data.band[:, None]
+    ze = data.env[None, :, 0] * s + data.env[None, :, 1] + data.env[None, :, 2] / s     # (n_band, n_env)
+    w = data.weight
+    per_corner = []
+    for corner in data.corners:
+        z11, z12, z21, z22, basis = _parts(g, corner, data.band, data.tau, inner)
+        z21x = z21[None, :] + x @ basis                                                # (n_x, n_band)
+        zt = z11[None, :, None] - (z12[None, :] * z21x)[:, :, None] / (z22[None, :, None] + ze[None])
+        r = zt / ze[None]
+        if data.metric == "log":
+            e = np.abs(np.log(r)) ** 2
+        elif data.metric == "magnitude_db":
+            e = (20.0 * np.log10(np.abs(r))) ** 2
+        elif data.metric == "relative":
+            e = np.abs(r - 1.0) ** 2
+        else:
+            per_corner.append(np.max(np.abs(np.log(r)) * w[None, None, :], axis=(1, 2)))
+            continue
+        per_corner.append(np.mean(e * w[None, None, :], axis=(1, 2)))
+    vals = np.stack(per_corner)
+    return vals.max(axis=0) if data.robust == "worst" else vals.mean(axis=0)
