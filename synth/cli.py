@@ -55,7 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     w = sub.add_parser("sweep", help="batch of solves over robot parameters, DIR/<name>.parquet")
     w.add_argument("sweep", help="sweep YAML")
-    w.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
+    w.add_argument("--workers", type=int, help="local worker processes (default: all cores; 0 solves in this process)")
     w.add_argument("--scheduler", help="address of a running Dask scheduler, e.g. tcp://127.0.0.1:8786")
     w.add_argument("--resume", action="store_true", help="keep finished points, compute the rest")
     w.add_argument("--out", type=Path)

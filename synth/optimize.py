@@ -201,8 +201,8 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None) -> Outcome
     info["status"] = status.value
     info["certificate"] = v.certificate
     info["binding"] = v.binding
-    if v.corner is not None:
-        info["binding_corner"] = v.corner
+    if len(box) > 1:
+        info["binding_corner"] = _binding_corner(box, g, tau)
     if data.noise is not None:
         from .noise import force_noise
 
@@ -518,6 +518,23 @@ def _noise_ok(data: Any, g: Gains) -> bool:
 
     q_m, q_s, rate, limit = data.noise
     return force_noise(g, q_m, q_s, rate).rms <= limit * (1 + 1e-9)
+
+
+def _binding_corner(box: list[Any], g: Gains, tau: float) -> dict[str, float]:
+    """The corner whose η comes closest to 1 away from DC (where every design has η → 1), by
+    the checker run on each corner: ``{m_m, b_m, m_s, b_s, min_eta, frequency_rad_s}``."""
+    from .certify import certify
+
+    best: tuple[float, Any, Verdict] | None = None
+    for p in box:
+        v = certify(TwoPort(p, g, tau))
+        score = v.min_eta if v.worst_frequency_rad_s > 0 and math.isfinite(v.min_eta) else math.inf
+        if best is None or score < best[0]:
+            best = (score, p, v)
+    assert best is not None
+    _, p, v = best
+    return {"m_m": p.m_m, "b_m": p.b_m, "m_s": p.m_s, "b_s": p.b_s, "min_eta": _num(v.min_eta),
+            "frequency_rad_s": float(v.worst_frequency_rad_s)}
 
 
 def _num(x: float) -> float | None:

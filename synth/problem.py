@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator, model_validator
 
 from .errors import InputError
 
@@ -60,9 +60,9 @@ def _check_range(value: float | list[float], lo_strict: bool = False) -> float |
     if isinstance(value, list):
         lo, hi = value
         if not lo < hi:
-            raise ValueError(f"range must be [lo, hi] with lo < hi, got {_fmt(value)}")
+            raise ValueError(f"range must be [lo, hi] with lo < hi, got {format_value(value)}")
         if lo_strict and lo <= 0:
-            raise ValueError(f"must be > 0, got {_fmt(value)}")
+            raise ValueError(f"must be > 0, got {format_value(value)}")
     return value
 
 
@@ -165,9 +165,9 @@ class Bounds(_Model):
         if v is None:
             return v
         if len(v) != 2:
-            raise ValueError(f"must be [lo, hi], got {_fmt(v)}")
+            raise ValueError(f"must be [lo, hi], got {format_value(v)}")
         if not v[0] < v[1]:
-            raise ValueError(f"must be [lo, hi] with lo < hi, got {_fmt(v)}")
+            raise ValueError(f"must be [lo, hi] with lo < hi, got {format_value(v)}")
         return v
 
 
@@ -210,12 +210,13 @@ class Controller(_Model):
             raise ValueError(f"lists a gain twice, got {v}")
         return v
 
-    @model_validator(mode="after")
-    def _delay_needs_rate(self) -> "Controller":
-        if self.delay_s > 0 and self.rate_hz is None:
-            raise ValueError(f"delay_s: needs controller.rate_hz (the delay model is that of a sampled "
-                             f"controller; without rate_hz the controller is continuous), got {self.delay_s!r}")
-        return self
+    @field_validator("delay_s")
+    @classmethod
+    def _delay_needs_rate(cls, v: float, info: ValidationInfo) -> float:
+        if v > 0 and info.data.get("rate_hz") is None:
+            raise ValueError(f"needs controller.rate_hz (the delay model is that of a sampled controller; "
+                             f"without rate_hz the controller is continuous), got {v!r}")
+        return v
 
     @property
     def tau(self) -> float:
@@ -261,7 +262,7 @@ class Objective(_Model):
     @classmethod
     def _band(cls, v: list[float]) -> list[float]:
         if len(v) != 2 or not v[0] < v[1]:
-            raise ValueError(f"must be [lo, hi] in Hz with 0 < lo < hi, got {_fmt(v)}")
+            raise ValueError(f"must be [lo, hi] in Hz with 0 < lo < hi, got {format_value(v)}")
         return v
 
 
@@ -372,7 +373,7 @@ def _check_joint(joint: Joint, where: str) -> None:
         value = getattr(c.gains, name)
         if value is not None and not lo <= value <= hi:
             raise InputError(f"{where}controller.gains.{name}: must lie inside controller.bounds.{name} "
-                             f"[{_fmt(lo)}, {_fmt(hi)}], got {_fmt(value)}")
+                             f"[{format_value(lo)}, {format_value(hi)}], got {format_value(value)}")
     if c.gains.w0 is None and "w0" not in c.free:
         raise InputError(f"{where}controller.gains.w0: required (the filter cut-off in rad/s, > 0) "
                          "unless w0 is listed in controller.free")
@@ -412,7 +413,7 @@ def load_problem(source: str | Path | dict[str, Any], overrides: list[str] | Non
     try:
         problem = Problem.model_validate(raw)
     except ValidationError as exc:
-        raise InputError(_sentence(exc)) from None
+        raise InputError(error_sentence(exc)) from None
     joints = problem.joints or [Joint(name=problem.name, robot=problem.robot, controller=problem.controller)]  # type: ignore[arg-type]
     filled = []
     for i, j in enumerate(joints):
@@ -499,11 +500,11 @@ def _apply_override(raw: dict[str, Any], item: str) -> None:
         raise InputError(f"--set {path}: {'.'.join(keys[:-1])} is not a mapping")
 
 
-def _fmt(value: Any) -> str:
+def format_value(value: Any) -> str:
     if isinstance(value, float):
         return str(int(value)) if value.is_integer() and abs(value) < 1e15 else repr(value)
     if isinstance(value, list):
-        return "[" + ", ".join(_fmt(v) for v in value) + "]"
+        return "[" + ", ".join(format_value(v) for v in value) + "]"
     if isinstance(value, str):
         return repr(value)
     if isinstance(value, dict):
@@ -511,7 +512,7 @@ def _fmt(value: Any) -> str:
     return repr(value)
 
 
-def _sentence(exc: ValidationError) -> str:
+def error_sentence(exc: ValidationError) -> str:
     """The first validation error as one sentence: ``field: must be ..., got ...``."""
     err = _pick_error(exc.errors(include_url=False))
     loc = ".".join(str(p) for p in err["loc"] if not (isinstance(p, str) and ("[" in p or p in {"float", "list[float]", "constrained-float", "list[constrained-float]"})))
@@ -525,29 +526,29 @@ def _sentence(exc: ValidationError) -> str:
     if typ in ("greater_than_equal", "greater_than", "less_than_equal", "less_than"):
         op = {"greater_than_equal": ">=", "greater_than": ">", "less_than_equal": "<=", "less_than": "<"}[typ]
         bound = next(iter(ctx.values()))
-        return f"{loc}: must be {op} {_fmt(bound)}, got {_fmt(got)}"
+        return f"{loc}: must be {op} {format_value(bound)}, got {format_value(got)}"
     if typ == "finite_number":
-        return f"{loc}: must be a finite number, got {_fmt(got)}"
+        return f"{loc}: must be a finite number, got {format_value(got)}"
     if typ in ("float_type", "int_type", "float_parsing", "int_parsing", "int_from_float"):
         kind = "a whole number" if typ.startswith("int") else "a number"
-        return f"{loc}: must be {kind}, got {_fmt(got)}"
+        return f"{loc}: must be {kind}, got {format_value(got)}"
     if typ in ("list_type", "tuple_type"):
-        return f"{loc}: must be a list, got {_fmt(got)}"
+        return f"{loc}: must be a list, got {format_value(got)}"
     if typ in ("model_type", "model_attributes_type", "dict_type"):
-        return f"{loc}: must be a mapping, got {_fmt(got)}"
+        return f"{loc}: must be a mapping, got {format_value(got)}"
     if typ in ("too_short", "too_long"):
-        return f"{loc}: must be [lo, hi], got {_fmt(got)}"
+        return f"{loc}: must be [lo, hi], got {format_value(got)}"
     if typ == "literal_error":
-        return f"{loc}: must be one of {ctx.get('expected')}, got {_fmt(got)}"
+        return f"{loc}: must be one of {ctx.get('expected')}, got {format_value(got)}"
     if typ in ("string_type",):
-        return f"{loc}: must be a string, got {_fmt(got)}"
+        return f"{loc}: must be a string, got {format_value(got)}"
     if typ == "string_pattern_mismatch":
-        return f"{loc}: must be letters, digits, '.', '_' or '-' (it names the results folder), got {_fmt(got)}"
+        return f"{loc}: must be letters, digits, '.', '_' or '-' (it names the results folder), got {format_value(got)}"
     if typ == "value_error":
         msg = str(ctx.get("error", err["msg"]))
         return f"{loc}: {msg}" if loc else msg
     msg = err["msg"][0].lower() + err["msg"][1:]
-    return f"{loc}: {msg}, got {_fmt(got)}" if loc else msg
+    return f"{loc}: {msg}, got {format_value(got)}" if loc else msg
 
 
 def _pick_error(errs: list[Any]) -> Any:

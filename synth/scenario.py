@@ -381,12 +381,12 @@ def load_trajectory(op: File, where: str) -> tuple[NDArray[np.float64], NDArray[
 
 
 def _validate(model: type[_Model], data: dict[str, Any], where: str) -> Any:
-    from .problem import _sentence
+    from .problem import error_sentence
 
     try:
         return model.model_validate(data)
     except ValidationError as exc:
-        sentence = _sentence(exc)
+        sentence = error_sentence(exc)
         if sentence.startswith(":"):
             sentence = sentence[1:].lstrip()
         first = exc.errors(include_url=False)[0]
@@ -395,6 +395,6 @@ def _validate(model: type[_Model], data: dict[str, Any], where: str) -> Any:
 
 
 def _fmt(value: Any) -> str:
-    from .problem import _fmt as fmt
+    from .problem import format_value as fmt
 
     return fmt(value)

@@ -44,7 +44,8 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from .errors import InputError
-from .problem import _fmt, _sentence, load_problem
+from .problem import error_sentence, load_problem
+from .problem import format_value as _fmt
 
 Finite = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 DottedPath = Annotated[str, Field(pattern=r"^[A-Za-z0-9_]+(\.[A-Za-z0-9_]+)*$")]
@@ -317,7 +318,7 @@ def _sweep_sentence(exc: ValidationError) -> str:
             where = ".".join(str(p) for p in first["loc"] if p != "[key]" and p != first["input"])
             return (f"{where}: {first['input']!r} is not a dotted problem path (names of letters, digits and _ "
                     "joined by '.', e.g. robot.slave.damping or joints.0.robot.slave.mass)")
-        return _sentence(exc)
+        return error_sentence(exc)
     loc = tuple(extra["loc"])
     model: type[BaseModel] = SweepFile
     if loc[:1] == ("samples",):

@@ -15,7 +15,7 @@ import pytest
 from synth.backends import constraint_grid, design_data, padded
 from synth.backends import convex as cvx
 from synth.backends import nlp as nlpmod
-from synth.certify import certify, certify_box
+from synth.certify import certify, certify_box, eta
 from synth.errors import Status
 from synth.model import Gains, Plant, TwoPort, plants
 from synth.objective import objective
@@ -141,14 +141,18 @@ def test_binding_corner_is_the_least_damped_and_masses_do_not_matter() -> None:
     j, out = _solve("opt_robust_box")
     box = plants(j)
     assert len(box) == 8
-    v = certify_box(box, out.gains, j.controller.tau)
-    assert v.absolutely_stable
-    assert v.corner["b_m"] == 3.0 and v.corner["b_s"] == 15.0
-    etas = {(p.m_m, p.b_m, p.m_s, p.b_s): certify(TwoPort(p, out.gains)).min_eta for p in box}
-    least = [e for (m_m, b_m, m_s, b_s), e in etas.items() if b_m == 3.0 and b_s == 15.0]
-    more = [e for (m_m, b_m, m_s, b_s), e in etas.items() if not (b_m == 3.0 and b_s == 15.0)]
-    assert max(least) - min(least) < 1e-9          # the masses change nothing
-    assert min(more) > max(least) + 1e-3           # more damping, more margin
+    assert certify_box(box, out.gains, j.controller.tau).absolutely_stable
+    bind = out.info["binding_corner"]
+    assert bind["b_m"] == 3.0 and bind["b_s"] == 15.0
+    assert 1.0 <= bind["min_eta"] < 1.0 + 1e-3 and bind["frequency_rad_s"] > 0   # it binds
+
+    w = np.logspace(-1, 4, 5_000)
+    curves = {(p.b_m, p.b_s, p.m_m, p.m_s): eta(TwoPort(p, out.gains), w) for p in box}
+    for (b_m, b_s, m_m, m_s), c in curves.items():      # the masses change nothing
+        assert np.max(np.abs(c - curves[(b_m, b_s, 0.25, 0.5)])) < 1e-12
+    at_bind = {(p.b_m, p.b_s): float(eta(TwoPort(p, out.gains), np.array([bind["frequency_rad_s"]]))[0]) for p in box}
+    assert at_bind[(3.0, 15.0)] < 1.0 + 1e-4
+    assert min(v for k, v in at_bind.items() if k != (3.0, 15.0)) > 1.0 + 1e-3   # more damping, more margin
     # below the box's least damping, the same gains fail
     weak = Plant(0.25, 3.0, 0.9, 13.0)
     assert not certify(TwoPort(weak, out.gains)).absolutely_stable
@@ -295,3 +299,13 @@ def test_convex_inner_solves_every_metric_and_improves_on_no_feedforward(metric:
     chosen = Gains(**dict(zip(("k", "w0", "m_m_ff", "b_m_ff", "m_s_ff", "b_s_ff", "b_c"), r.gains)))
     box = plants(j)
     assert objective(j, chosen, box) < objective(j, Gains(k=800.0, w0=50.0), box)
+
+
+def test_rippled_objective_global_minimum_is_found() -> None:
+    """The dVRK insertion joint's objective ripples in k (the soft tissue's light resonance
+    crosses the band points): local search from a coarse grid stops at J = 2.167 (k = 548 N/m).
+    The brute force of bench/bench_solve.py (16 x 16 x 40 grid, every point certified) finds
+    J = 1.8914 at k = 1002 N/m; the optimizer must do at least as well."""
+    j, out = _solve("davinci_psm_3dof", 2)
+    assert out.objective <= 1.8914
+    assert 900.0 < out.gains.k < 1200.0

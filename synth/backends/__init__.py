@@ -8,6 +8,8 @@ Two backends solve the same design problem (DESIGN.md §2 and §4):
   second-order cone; the log metric is reached by reweighted relative error.
 * :mod:`synth.backends.nlp` — CasADi + IPOPT over every free gain (real and imaginary parts
   carried explicitly), warm-started from the best convex solutions.
+* :mod:`synth.backends.screen` — a dense, vectorised numpy evaluation of a grid over the free
+  gains (objective and sampled constraints) that seeds more NLP starts.
 
 Both take a :class:`DesignData` — plain arrays extracted once from a validated joint — and a
 constraint-frequency sample that :mod:`synth.optimize` grows by exchange.  Each backend builds
