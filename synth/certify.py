@@ -550,8 +550,9 @@ def _hz_text(w: float) -> str:
 
 
 def _score(v: Verdict) -> float:
-    c = next((c for c in v.conditions if c.name == "3c"), None)
-    return c.value if c is not None else 0.0
+    """How far a stable corner is from the boundary: the normalised margin (η → 1 at DC for
+    every design, so min η would rank corners by where their curves happen to bend)."""
+    return v.margin
 
 
 def _finite(x: float) -> float | None:

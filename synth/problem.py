@@ -442,18 +442,7 @@ def _read(source: str | Path | dict[str, Any]) -> tuple[dict[str, Any], str | No
 
         return copy.deepcopy(source), None
     path = Path(source)
-    if not path.exists():
-        raise InputError(f"{path}: no such file")
-    if path.is_dir():
-        raise InputError(f"{path}: is a directory, expected a problem YAML file")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not a text file (expected UTF-8 YAML)") from None
-    except OSError as exc:
-        raise InputError(f"{path}: cannot be read ({exc.strerror})") from None
-    if "\x00" in text:
-        raise InputError(f"{path}: not a text file (expected UTF-8 YAML)")
+    text = read_text_file(path, "a problem YAML file", "no such file")
     try:
         data = _safe_load(text)
     except yaml.YAMLError as exc:
@@ -466,6 +455,32 @@ def _read(source: str | Path | dict[str, Any]) -> tuple[dict[str, Any], str | No
     if not isinstance(data, dict):
         raise InputError(f"{path}: must be a mapping of keys (name, robot, controller, ...), got a {type(data).__name__}")
     return data, str(path)
+
+
+def read_text_file(path: Path, expected: str, missing: str = "no such file") -> str:
+    """The UTF-8 text of ``path``, or an :class:`InputError` sentence saying what is wrong.
+
+    Parameters
+    ----------
+    path : Path
+    expected : str
+        What the file should be, for the sentence (``"a problem YAML file"``).
+    missing : str
+        The sentence's end when the path does not exist.
+    """
+    if not path.exists():
+        raise InputError(f"{path}: {missing}")
+    if path.is_dir():
+        raise InputError(f"{path}: is a directory, expected {expected}")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a text file (expected {expected} in UTF-8)") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot be read ({exc.strerror})") from None
+    if "\x00" in text:
+        raise InputError(f"{path}: not a text file (expected {expected} in UTF-8)")
+    return text
 
 
 def _apply_override(raw: dict[str, Any], item: str) -> None:

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..problem import GAIN_NAMES
+from ..problem import GAIN_NAMES, read_text_file
 
 DEFAULT_RATE_HZ = 1000.0
 """Loop rate assumed for the discrete block when the problem gives no ``controller.rate_hz``."""
@@ -82,16 +82,7 @@ class Report:
 def read_result(path: Path) -> dict[str, Any]:
     """Load and sanity-check ``result.json``; every defect is one :class:`InputError` sentence."""
     path = Path(path)
-    if not path.exists():
-        raise InputError(f"{path}: no such result file (run synth solve first)")
-    if path.is_dir():
-        raise InputError(f"{path}: is a directory, expected the result.json written by synth solve")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not a text file (expected the JSON written by synth solve)") from None
-    except OSError as exc:
-        raise InputError(f"{path}: cannot be read ({exc.strerror})") from None
+    text = read_text_file(path, "the result.json written by synth solve", "no such result file (run synth solve first)")
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
