@@ -428,8 +428,7 @@ def _exact(tp: TwoPort) -> Verdict:
     c_b = Condition("3b", r22 >= -TOL * scale, r22, None)
     c_c = Condition("3c", bool(holds_c), min_eta, w_star if math.isfinite(w_star) else None)
     w_mu = np.concatenate([g.w0 * np.logspace(-4.0, 4.0, 240), omega])
-    verdict = _verdict((c_a, c_b, c_c), min_eta, w_star, "exact", dc_margin)
-    return _replace(verdict, **dict(zip(("margin", "margin_frequency_rad_s"), _margin_min(tp, w_mu))))
+    return _verdict((c_a, c_b, c_c), min_eta, w_star, "exact", dc_margin, _margin_min(tp, w_mu))
 
 
 # --------------------------------------------------------------------------------------------
@@ -500,8 +499,7 @@ def _grid(tp: TwoPort) -> Verdict:
     c_a = Condition("3a", v11 >= -TOL * scale, v11, w11)
     c_b = Condition("3b", v22 >= -TOL * scale, v22, w22)
     c_c = Condition("3c", vc >= -TOL and tail_ok, 1.0 + vc, wc)
-    verdict = _verdict((c_a, c_b, c_c), 1.0 + vc, wc, "grid", low_end)
-    verdict = _replace(verdict, **dict(zip(("margin", "margin_frequency_rad_s"), _margin_min(tp, grid))))
+    verdict = _verdict((c_a, c_b, c_c), 1.0 + vc, wc, "grid", low_end, _margin_min(tp, grid))
     if not tail_ok and verdict.absolutely_stable:
         return _replace(verdict, absolutely_stable=False, binding="3c",
                         message="not certified: no tail bound holds below 1e9 rad/s (b_c too large against the dampings)")
@@ -520,7 +518,8 @@ def _poles(tp: TwoPort) -> Condition:
     return Condition("poles", bool(ok), 1.0 if ok else 0.0, None)
 
 
-def _verdict(conds: tuple[Condition, ...], min_eta: float, w_star: float, cert: str, dc_margin: float) -> Verdict:
+def _verdict(conds: tuple[Condition, ...], min_eta: float, w_star: float, cert: str, dc_margin: float,
+             margin: tuple[float, float]) -> Verdict:
     failing = [c for c in conds if not c.holds]
     stable = not failing
     if failing:
@@ -537,10 +536,11 @@ def _verdict(conds: tuple[Condition, ...], min_eta: float, w_star: float, cert: 
     else:
         binding = "3c"
         where = ("η rises from its DC limit 1" if w_star == 0 else f"min η = {min_eta:.4g} at {_hz_text(w_star)}")
-        msg = f"absolutely stable ({cert} certificate): {where}"
+        msg = f"absolutely stable ({cert} certificate): {where}; normalised 3c margin {margin[0]:.3g}"
         w = w_star
     w = 0.0 if w is None or not math.isfinite(w) else float(w)
-    return Verdict(stable, float(min_eta), w, cert, binding, msg, conds, float(dc_margin))
+    return Verdict(stable, float(min_eta), w, cert, binding, msg, conds, float(dc_margin),
+                   float(margin[0]), float(margin[1]))
 
 
 def _hz_text(w: float) -> str:

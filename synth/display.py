@@ -83,6 +83,13 @@ def solve_tables(result: "DesignResult", path: Path) -> None:
         if r:
             con.print(f"  m_s_ff limits at this k, w0: paper rule (14) {r['paper']:.4g} kg · corrected rule "
                       f"{r['corrected']:.4g} kg · exact boundary {r['exact']:.4g} kg")
+        nlp = j.solver.get("nlp") if isinstance(j.solver, dict) else None
+        if nlp:
+            grid = j.solver.get("grid", {})
+            con.print(f"  search: {grid.get('points', 0)} coarse grid points ({grid.get('feasible', 0)} feasible), "
+                      f"{nlp['starts']} IPOPT starts, {nlp['starts_reaching_best']} reached the best; "
+                      f"{j.solver.get('exchange_rounds', 0)} checker exchange rounds; "
+                      f"{j.timings_s.get('total', 0.0):.2f} s")
         if j.verdict is not None:
             colour = "green" if j.verified else "red"
             con.print(f"  [{colour}]{j.verdict.message}[/]")
