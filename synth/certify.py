@@ -393,8 +393,13 @@ def _exact(tp: TwoPort) -> Verdict:
     omega = w0 * np.sqrt(cand)
 
     # DC side: the sign of N(0) = k² (2a - (R1(0) + R2(0))²) decides η ≷ 1 just above DC.
-    scale_dc = max(g.k * g.k * max(a, 1e-300), 1e-300)
-    dc_margin = float(P.polyval(0.0, n_poly) / scale_dc) if g.k > 0 else 0.0
+    # With k = 0 there is no 1/s pole: η tends to a constant of its own at DC, taken at a tiny ω.
+    m_dc = float(_margins(tp, np.array([w0 * 1e-7]))[2][0])
+    if g.k > 0:
+        scale_dc = max(g.k * g.k * max(a, 1e-300), 1e-300)
+        dc_margin, eta_dc = float(P.polyval(0.0, n_poly) / scale_dc), 1.0
+    else:
+        dc_margin, eta_dc = m_dc, 1.0 + m_dc
     # high-frequency limit: z12, z21 -> b_c, so η -> (a - b_c²)/b_c² (∞ when b_c = 0)
     eta_inf = math.inf if g.b_c ** 2 == 0 else (a - g.b_c ** 2) / g.b_c ** 2 if a > 0 else -math.inf
 
@@ -411,7 +416,7 @@ def _exact(tp: TwoPort) -> Verdict:
         i = int(np.flatnonzero(is_min)[np.argmin(m[is_min])])
         min_eta, w_star = 1.0 + float(m[i]), float(omega[i])
     else:
-        min_eta, w_star = 1.0, 0.0     # no interior minimum: the infimum is the DC limit η → 1
+        min_eta, w_star = eta_dc, 0.0  # no interior minimum: the infimum is the DC limit (1 if k > 0)
     if lowest < -TOL and lowest < min_eta - 1.0:   # a failing candidate is always the one reported
         i = int(np.argmin(m))
         min_eta, w_star = 1.0 + float(m[i]), float(omega[i])
@@ -420,7 +425,7 @@ def _exact(tp: TwoPort) -> Verdict:
     holds_c = a > 0 and lowest >= -TOL and eta_inf >= 1.0 - TOL and dc_margin >= -TOL
     if a > 0 and dc_margin < -TOL and min_eta >= 1.0 - TOL:
         # η < 1 right above DC yet no interior minimum was resolved: report the low end
-        min_eta, w_star = 1.0 + dc_margin, 0.0
+        min_eta, w_star = 1.0 + min(m_dc, 0.0), 0.0
     if a <= 0:
         holds_c = False
     scale = max(pl.b_m, pl.b_s, abs(g.b_c), 1e-12)
@@ -535,7 +540,7 @@ def _verdict(conds: tuple[Condition, ...], min_eta: float, w_star: float, cert: 
         w = c.frequency_rad_s if c.frequency_rad_s is not None else w_star
     else:
         binding = "3c"
-        where = ("η rises from its DC limit 1" if w_star == 0 else f"min η = {min_eta:.4g} at {_hz_text(w_star)}")
+        where = (f"η rises from its DC limit {min_eta:.4g}" if w_star == 0 else f"min η = {min_eta:.4g} at {_hz_text(w_star)}")
         msg = f"absolutely stable ({cert} certificate): {where}; normalised 3c margin {margin[0]:.3g}"
         w = w_star
     w = 0.0 if w is None or not math.isfinite(w) else float(w)

@@ -79,6 +79,10 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         sys.stderr.write(f"{exc}\n")
         return EXIT_INPUT
+    except OSError as exc:  # e.g. an unusable --out (not a directory, read-only): one sentence, exit 2
+        where = exc.filename if exc.filename is not None else "output"
+        sys.stderr.write(f"{where}: {exc.strerror or exc} (check the path, or choose another --out)\n")
+        return EXIT_INPUT
     except KeyboardInterrupt:
         sys.stderr.write("interrupted\n")
         return 130
@@ -127,6 +131,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     data = result.to_json()
     data["command"] = ["synth", *sys.argv[1:]]
     data["problem_file"] = str(args.problem)
+    data["problem_file_resolved"] = str(Path(args.problem).resolve())  # lets `report` find it from any directory
     data["problem_sha256"] = problem_digest(args.problem)
     path = out_dir / "result.json"
     write_json_atomic(path, data)
@@ -153,7 +158,7 @@ def _write_reports(result_path: Path) -> None:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     """Run scenarios (each with its uncompensated twin), write ``.npz`` traces and PNG figures.
 
-    Output folder ``--out`` (default ``results/<problem name>/simulate/``): per joint and
+    Output folder ``--out`` (default ``results/<problem name>/``): per joint and
     scenario ``<stem>.npz`` (the run as specified), ``<stem>.uncompensated.npz``,
     ``<stem>.png`` (positions and forces over time) and ``<stem>.comparison.png`` (the paper's
     Fig. 4 / Fig. 5 comparison); with ``--witness`` and an unstable design, ``<joint>.witness``
@@ -181,6 +186,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         w = find_witness(plant, gains, joint.controller.tau, verdict)
         if w is None:
             return entry | {"status": "no witness found"}
+        if verdict.corner:  # simulate the corner plant the witness destabilises, not the box centre
+            c, r = verdict.corner, joint.robot
+            joint = joint.model_copy(update={"robot": r.model_copy(update={
+                "master": r.master.model_copy(update={"mass": c["m_m"], "damping": c["b_m"]}),
+                "slave": r.slave.model_copy(update={"mass": c["m_s"], "damping": c["b_s"]})})})
         tr = witness_trace(joint, gains, w)
         stem = f"{joint.name}.witness" if several else "witness"
         return entry | {"status": f"growth {tr.metrics['energy_growth_1_per_s']:.3g} 1/s simulated, "
@@ -190,13 +200,13 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
                         "figure": str(trace_figure(tr, out_dir / f"{stem}.png", title=f"witness ({joint.name})"))}
 
     problem = load_problem(args.problem, args.sets)
-    out_dir = args.out or Path("results") / problem.name / "simulate"
+    out_dir = args.out or Path("results") / problem.name
     joints = list(problem.joints or [])
     several = len(joints) > 1
     runs: list[dict[str, Any]] = []
     witnesses: list[dict[str, Any]] = []
     for joint in joints:
-        gains = resolve_gains(args.gains, joint)
+        gains = resolve_gains(args.gains, joint, only_joint=not several)
         names = [args.scenario] if args.scenario else scenario_names(joint)
         for name in names:
             spec = resolve_scenario(problem, joint, name)

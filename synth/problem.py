@@ -408,6 +408,8 @@ def load_problem(source: str | Path | dict[str, Any], overrides: list[str] | Non
         One sentence naming the field, the value and what is allowed.
     """
     raw, origin = _read(source)
+    if isinstance(overrides, str):  # one "path=value" given bare, not in a list
+        overrides = [overrides]
     for item in overrides or []:
         _apply_override(raw, item)
     try:
@@ -441,6 +443,8 @@ def _read(source: str | Path | dict[str, Any]) -> tuple[dict[str, Any], str | No
         import copy
 
         return copy.deepcopy(source), None
+    if not isinstance(source, (str, Path)):
+        raise InputError(f"problem: must be a YAML file path or a mapping, got {type(source).__name__}")
     path = Path(source)
     text = read_text_file(path, "a problem YAML file", "no such file")
     try:
@@ -501,6 +505,14 @@ def _apply_override(raw: dict[str, Any], item: str) -> None:
                 raise InputError(f"--set {path}: {'.'.join(keys[:i])} has no item {key}")
             node = node[int(key)]
         elif isinstance(node, dict):
+            if key not in node and i == 0 and key in ("robot", "controller") and isinstance(raw.get("joints"), list):
+                raise InputError(f"--set {path}: this problem lists its joints under joints:, "
+                                 f"so set joints.N.{path} (N from 0 to {len(raw['joints']) - 1})")
+            if key not in node and keys[i + 1].isdigit():
+                hint = f"; set {'.'.join(keys[i + 2:])} (this problem has one joint)" \
+                    if i == 0 and key == "joints" and len(keys) > 2 else ""
+                raise InputError(f"--set {path}: {'.'.join(keys[:i + 1])} is not in the problem, "
+                                 f"so it has no item {keys[i + 1]}{hint}")
             node = node.setdefault(key, {})
         else:
             raise InputError(f"--set {path}: {'.'.join(keys[:i])} is not a mapping")

@@ -352,8 +352,12 @@ def select_joint(problem: Problem, joint: str | Joint | None) -> Joint:
     raise InputError(f"joint: must be one of {', '.join(j.name for j in joints)}, got {joint!r}")
 
 
-def resolve_gains(gains: Any, joint: Joint) -> Gains:
-    """Gains from a :class:`Gains`, a mapping, a result.json path, or None (``controller.gains``)."""
+def resolve_gains(gains: Any, joint: Joint, only_joint: bool = True) -> Gains:
+    """Gains from a :class:`Gains`, a mapping, a result.json path, or None (``controller.gains``).
+
+    A result.json is matched by joint name; when ``only_joint`` (the problem has one joint) a
+    result with a single joint of another name is accepted too.
+    """
     if gains is None:
         return joint_gains(joint)
     if isinstance(gains, Gains):
@@ -368,11 +372,11 @@ def resolve_gains(gains: Any, joint: Joint) -> Gains:
                 raise InputError(f"gains.{k}: must be a finite number, got {v!r}")
         return Gains.from_dict({**base, **gains})
     if isinstance(gains, (str, Path)):
-        return _gains_from_result(Path(gains), joint)
+        return _gains_from_result(Path(gains), joint, only_joint)
     raise InputError(f"gains: must be a mapping of gains or a result.json path, got {type(gains).__name__}")
 
 
-def _gains_from_result(path: Path, joint: Joint) -> Gains:
+def _gains_from_result(path: Path, joint: Joint, only_joint: bool) -> Gains:
     if not path.is_file():
         raise InputError(f"--gains {path}: no such result file (run synth solve first)")
     try:
@@ -384,9 +388,10 @@ def _gains_from_result(path: Path, joint: Joint) -> Gains:
         raise InputError(f"--gains {path}: has no joints list (expected a result.json written by synth solve)")
     entry = next((e for e in joints if isinstance(e, dict) and e.get("name") == joint.name), None)
     if entry is None:
-        entry = joints[0] if len(joints) == 1 else None
+        entry = joints[0] if len(joints) == 1 and only_joint else None
     if entry is None:
-        raise InputError(f"--gains {path}: has no joint named {joint.name!r}")
+        names = [e.get("name") for e in joints if isinstance(e, dict)]
+        raise InputError(f"--gains {path}: has no joint named {joint.name!r} (it has {names})")
     g = entry.get("gains")
     if not isinstance(g, dict):
         raise InputError(f"--gains {path}: joint {entry.get('name')!r} has no verified gains (gains is null)")

@@ -229,6 +229,18 @@ class _Dask:
             from distributed import Client
         except ImportError:
             raise InputError("--scheduler: needs dask.distributed (pip install 'synth[distributed]')") from None
+        try:  # a malformed address makes Client() fail half-built and hang 20 s in __del__ at exit
+            from distributed.comm import parse_address
+            from distributed.comm.addressing import parse_host_port
+            from distributed.comm.registry import get_backend
+
+            scheme, location = parse_address(address)
+            get_backend(scheme)
+            if scheme != "inproc":
+                parse_host_port(location)
+        except ValueError as exc:
+            raise InputError(f"--scheduler: not a Dask scheduler address, got {address!r} ({exc}); "
+                             "expected e.g. tcp://127.0.0.1:8786") from None
         try:
             self.client = Client(address, timeout=SCHEDULER_TIMEOUT, set_as_default=False)
         except (OSError, TimeoutError, ValueError) as exc:

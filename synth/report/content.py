@@ -126,6 +126,9 @@ def find_problem_file(result: dict[str, Any], result_path: Path) -> tuple[Path |
     p = Path(name)
     bases = [Path.cwd(), *Path(result_path).resolve().parent.parents] if not p.is_absolute() else [Path("/")]
     seen: list[Path] = []
+    resolved = result.get("problem_file_resolved")  # absolute path recorded at solve time, if it is problem_file's
+    if isinstance(resolved, str) and Path(resolved).parts[-len(p.parts):] == p.parts and Path(resolved).is_file():
+        seen.append(Path(resolved).resolve())
     for base in bases:
         c = (base / p).resolve()
         if c.is_file() and c not in seen:
@@ -237,6 +240,10 @@ def _joint_report(jr: dict[str, Any], joint: Any, problem: Any, with_traces: boo
         g = Gains.from_dict(gains)
         try:
             data["discrete"] = discrete_block(g, rate, joint)
+            if joint is None:  # not "the problem gives no rate_hz": the problem (or this joint) could not be read
+                data["discrete"]["note"] = (f"the loop rate is unknown (the problem file or this joint in it was not "
+                                            f"found); coefficients are for a {data['discrete']['rate_hz']:g} Hz loop, "
+                                            "recompute them for yours")
         except ValueError as exc:
             notes.append(f"no discrete implementation: {exc}")
     if joint is None:

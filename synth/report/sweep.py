@@ -67,7 +67,7 @@ def rows(df: Any) -> tuple[list[str], list[list[str]]]:
               "m_s_ff/m_s (%)", "J", "why no design"]
     out = []
     for _, r in df.head(MAX_ROWS).iterrows():
-        good = bool(r.get("absolutely_stable")) if r.get("absolutely_stable") is not None else False
+        good = bool(_plain(r.get("absolutely_stable")))  # pd.NA (no design) is not stable
         g = (lambda c, f=1.0: num(_plain(r.get(c)) * f if good and _plain(r.get(c)) is not None else None, 4))
         out.append([*(str(_plain(r[c])) for c in inputs), *([str(r["joint"])] if "joint" in df else []),
                     str(r["status"]), g("k", 0.01), g("w0", 1 / (2 * math.pi)), g("m_s_ff"),
