@@ -50,7 +50,9 @@ def check_table(problem: "Problem", verdicts: dict[str, "Verdict"]) -> None:
     con.print(t)
     for name, v in verdicts.items():
         colour = "green" if v.absolutely_stable else "red"
-        con.print(f"[{colour}]{name}: {v.message}[/]" + (f"  (corner {v.corner})" if v.corner else ""))
+        con.print(f"[{colour}]{name}: {v.message}[/]")
+        if v.corner:
+            con.print(_corner_text(v.corner))
         if v.witness:
             w = v.witness
             con.print(f"  witness: hand {_term(w['hand'])}, environment {_term(w['environment'])}: "
@@ -93,6 +95,8 @@ def solve_tables(result: "DesignResult", path: Path) -> None:
         if j.verdict is not None:
             colour = "green" if j.verified else "red"
             con.print(f"  [{colour}]{j.verdict.message}[/]")
+            if j.verdict.corner:
+                con.print(_corner_text(j.verdict.corner))
         if j.reason:
             con.print(f"  [red]no verified design:[/] {j.reason}")
         if j.simulation:
@@ -119,3 +123,9 @@ def _simulation_text(sim: dict) -> str:
              f"force RMS {num(sim.get('force_rms_N'), 1, ' N')} (uncompensated {num(sim.get('force_rms_uncompensated_N'), 1, ' N')})",
              "diverged" if sim.get("diverged") else f"energy growth {num(sim.get('energy_growth_1_per_s'), 1, ' 1/s')}"]
     return ", ".join(parts)
+
+
+def _corner_text(c: dict[str, float]) -> str:
+    """The plant of a robust box's binding corner."""
+    return (f"  binding corner of the robot box: master {c['m_m']:.4g} kg, {c['b_m']:.4g} N·s/m; "
+            f"slave {c['m_s']:.4g} kg, {c['b_s']:.4g} N·s/m")
