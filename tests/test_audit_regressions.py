@@ -68,7 +68,6 @@ def test_load_problem_rejects_a_non_path() -> None:
 
 @pytest.mark.parametrize("address", ["notanaddress", "tcp://localhost", "foo://bar:1"])
 def test_malformed_scheduler_address_is_refused_at_once(address: str) -> None:
-    pytest.importorskip("distributed")
     from synth.sweep import _Dask
 
     with pytest.raises(InputError, match=r"--scheduler: not a Dask scheduler address"):
@@ -76,7 +75,8 @@ def test_malformed_scheduler_address_is_refused_at_once(address: str) -> None:
 
 
 def test_sweep_report_rows_with_missing_verdict() -> None:
-    pd = pytest.importorskip("pandas")
+    import pandas as pd
+
     from synth.report.sweep import rows
 
     df = pd.DataFrame({"robot.master.damping": [0.05, 1.0], "joint": ["j", "j"],
@@ -100,7 +100,7 @@ def test_witness_simulated_at_the_binding_corner(tmp_path: Path, capsys: pytest.
     predicted, simulated = w["witness"]["growth_rate_1_per_s"], w["metrics"]["energy_growth_1_per_s"]
     assert predicted > 1.0
     # at the corner (m_s 0.5, b_m 3, b_s 15) the run grows as predicted; at the box centre it grew at half the rate
-    assert simulated == pytest.approx(predicted, rel=0.2)
+    assert simulated == pytest.approx(predicted, rel=0.15)       # 6.28 vs 6.87 1/s (8.5 % off)
 
 
 def test_report_from_another_directory_keeps_the_loop_rate(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,

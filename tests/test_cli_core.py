@@ -132,7 +132,7 @@ def test_check_exit_codes_and_json(run_cli) -> None:  # type: ignore[no-untyped-
         assert data["joints"][0]["verification"]["absolutely_stable"] is stable
         assert "Traceback" not in proc.stderr
     assert json.loads(bad.stdout)["min_eta"] == pytest.approx(0.98348, abs=1e-4)
-    assert 53.0 < json.loads(bad.stdout)["worst_frequency_rad_s"] < 53.7
+    assert json.loads(bad.stdout)["worst_frequency_rad_s"] == pytest.approx(53.2813, rel=1e-4)
 
 
 def test_check_table_exit_codes(run_cli) -> None:  # type: ignore[no-untyped-def]
@@ -168,7 +168,7 @@ def test_solve_paper_rules_json(run_cli, tmp_path: Path) -> None:  # type: ignor
     assert ver["absolutely_stable"] is True and ver["certificate"] == "exact"
     # rule (14) leaves η monotone: it rises from its DC limit 1, so that limit is the minimum
     assert ver["min_eta"] == 1.0 and ver["worst_frequency_rad_s"] == 0.0
-    assert 0.5 < ver["margin"] <= 1.0
+    assert ver["margin"] == pytest.approx(0.983063, abs=1e-5)
     assert "simulation" in ver
     assert isinstance(data["versions"], dict) and "numpy" in data["versions"]
     written = json.loads((tmp_path / "result.json").read_text(encoding="utf-8"))

@@ -134,8 +134,7 @@ def test_colgate_schenkel_pair(b_m: float, stable: bool, re_min: float) -> None:
     c3a = next(c for c in v.conditions if c.name == "3a")
     assert c3a.holds is stable
     assert c3a.value == pytest.approx(re_min, abs=1e-6)          # inf Re z11 = b_m - k tau
-    if not stable:
-        assert v.binding == "3a"
+    assert v.binding == ("3c" if stable else "3a")              # stable: 3c has the least margin
     # the same plant without delay is stable either way (3a, 3b are "always satisfied" only then)
     assert certify(TwoPort(Plant(0.2, b_m, 0.7, 25.0), GAINS)).absolutely_stable
 

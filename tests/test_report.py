@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import hashlib
 import html
-import importlib.util
 import json
 import math
 import re
@@ -146,18 +145,15 @@ def test_markdown_report_links_its_figures(reports: dict[str, Path]) -> None:
 
 
 def test_experiments_or_a_note(reports: dict[str, Path]) -> None:
-    """With synth.simulate the paper's two experiments are drawn; without it the report says why."""
+    """The paper's two experiments are drawn, with and without compensation."""
     rep = json.loads(reports["json"].read_text())
     page = reports["html"].read_text()
     j = rep["joints"][0]
-    if importlib.util.find_spec("synth.simulation") is None:
-        assert any("synth.simulation" in n for n in j["notes"])
-    else:
-        assert set(j["experiments"]) >= {"rubber-band", "free-space"}
-        comp = j["experiments"]["free-space"]["compensated"]
-        unc = j["experiments"]["free-space"]["uncompensated"]
-        assert comp["hand_force_rms_N"] < unc["hand_force_rms_N"]  # compensation helps in free space
-        assert "Experiment: rubber-band" in page and "Experiment: free-space" in page
+    assert set(j["experiments"]) >= {"rubber-band", "free-space"}
+    comp = j["experiments"]["free-space"]["compensated"]
+    unc = j["experiments"]["free-space"]["uncompensated"]
+    assert comp["hand_force_rms_N"] < unc["hand_force_rms_N"]  # compensation helps in free space
+    assert "Experiment: rubber-band" in page and "Experiment: free-space" in page
 
 
 # --------------------------------------------------------------------------------------------
@@ -166,7 +162,9 @@ def test_experiments_or_a_note(reports: dict[str, Path]) -> None:
 
 @pytest.mark.parametrize("w0_hz", [2.0, 12.0, 40.0])
 def test_discrete_estimators_match_continuous_filters(w0_hz: float) -> None:
-    """freqz of the exported coefficients against s·F1 and s²·F2: 2 % at 1 Hz, 5 % at 10 Hz (1 kHz)."""
+    """freqz of the exported coefficients against s·F1 and s²·F2: within 1.5 % at 1 and 10 Hz (1 kHz).
+
+    The prewarped Tustin error grows with w0 (≈ 1.05 % for the acceleration at w0 = 40 Hz)."""
     from scipy.signal import freqz
 
     w0, rate = 2 * math.pi * w0_hz, 1000.0
@@ -174,15 +172,16 @@ def test_discrete_estimators_match_continuous_filters(w0_hz: float) -> None:
     from synth.report.content import discrete_block
 
     block = discrete_block(Gains(k=500.0, w0=w0), rate)
-    for f, tol in ((1.0, 0.02), (10.0, 0.05)):
+    for f, tol in ((1.0, 0.015), (10.0, 0.015)):
         s = 2j * math.pi * f
         f1 = 1 / (1 + s / w0)
         for key, want in (("velocity_filter", s * f1), ("acceleration_filter", s * s * f1 * f1)):
             _, h = freqz(block[key]["b"], block[key]["a"], worN=[f], fs=rate)
             assert abs(h[0] / want - 1) < tol, (key, f)
     # and a plain backward difference (no filter) would fail the 1 Hz check for the velocity
+    # (by 50 %, 8 % and 2.2 % for w0 = 2, 12, 40 Hz)
     _, h = freqz([rate, -rate], [1.0], worN=[1.0], fs=rate)
-    assert abs(h[0] / (2j * math.pi / (1 + 2j * math.pi / w0)) - 1) > 0.02 or w0_hz > 20
+    assert abs(h[0] / (2j * math.pi / (1 + 2j * math.pi / w0)) - 1) > 0.015
 
 
 def test_discrete_block_without_rate_assumes_1khz() -> None:
@@ -364,11 +363,10 @@ def test_several_joints_get_a_table_of_contents(tmp_path: Path) -> None:
         assert f'id="{a}"' in page
 
 
-@pytest.mark.skipif(importlib.util.find_spec("synth.optimize") is None, reason="synth.optimize not written yet")
 def test_report_of_the_default_method(tmp_path: Path) -> None:
     cmd = [sys.executable, "cli.py", "solve", "problems/davinci_psm.yaml", "--out", str(tmp_path), "--no-simulate"]
     done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
-    assert done.returncode in (0, 3), done.stderr
+    assert done.returncode == 0, done.stderr          # davinci_psm has a verified design
     for fmt in ("html", "md", "json"):  # solve wrote all three beside result.json
         assert (tmp_path / f"report.{fmt}").stat().st_size > 1000
     rep = json.loads((tmp_path / "report.json").read_text())

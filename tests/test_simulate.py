@@ -64,8 +64,7 @@ def test_continuous_linear_run_is_z_t(env: dict | None, m_s_ff: float) -> None:
     tr = simulate(p, g, sine(1.0, env or "none", LINEAR))
     assert tr.info["sampled"] is False
     z, zt = impedance_at(tr, 1.0), model_zt(two_port(j, g), 1.0, env)
-    assert abs(z / zt - 1) < 0.02
-    assert abs(z / zt - 1) < 2e-3  # in fact far better: the linear part is discretised exactly
+    assert abs(z / zt - 1) < 1e-5  # ~1e-6: the linear part is discretised exactly
 
 
 def test_sampled_linear_run_is_the_delay_model() -> None:
@@ -77,12 +76,12 @@ def test_sampled_linear_run_is_the_delay_model() -> None:
     assert delayed.tau == pytest.approx(5e-4)
     tr = simulate(p, g, sine(1.0, env, SAMPLED, duration=6.0))
     assert tr.info["sampled"] and tr.info["substeps"] == 4
-    assert abs(impedance_at(tr, 1.0) / model_zt(delayed, 1.0, env) - 1) < 0.03
+    assert abs(impedance_at(tr, 1.0) / model_zt(delayed, 1.0, env) - 1) < 2e-3      # 2.7e-4
     # at 10 Hz the hold's delay is visible: the delay model still fits, the continuous one not
     tr = simulate(p, g, sine(10.0, env, SAMPLED, duration=3.0))
     z = impedance_at(tr, 10.0)
-    assert abs(z / model_zt(delayed, 10.0, env) - 1) < 0.03
-    assert abs(z / model_zt(continuous, 10.0, env) - 1) > 0.05
+    assert abs(z / model_zt(delayed, 10.0, env) - 1) < 0.015                        # 5.0e-3
+    assert abs(z / model_zt(continuous, 10.0, env) - 1) > 0.07                      # 9.3e-2
 
 
 def test_trace_shapes_and_units() -> None:
@@ -110,24 +109,24 @@ def test_free_space_inertia_and_friction_cancellation() -> None:
     assert certify_box(plants(j), g, j.controller.tau).absolutely_stable
     vm = verification_metrics(p, j, g)
     # about 75 % of the slave inertia cancelled (F2 and the coupling take a few percent)
-    assert 0.65 < vm["inertia_cancelled"] < 0.85
+    assert 0.70 < vm["inertia_cancelled"] < 0.75                                     # 0.724
     s = 2j * math.pi
     expected = (two_port(j, g.with_(m_s_ff=0.0)).z_t(np.array([s]), np.array([0j]))[0]
                 - two_port(j, g).z_t(np.array([s]), np.array([0j]))[0]).imag / (2 * math.pi) / 0.7
-    assert vm["inertia_cancelled"] == pytest.approx(expected, abs=0.03)
+    assert vm["inertia_cancelled"] == pytest.approx(expected, abs=0.015)              # 0.716
     # uncompensated, the hand feels the master's 0.3 N and most of the slave's 0.6 N (the coupling
     # spring must unwind at each reversal before the slave's friction turns round)
-    assert 0.65 < vm["coulomb_felt_uncompensated_N"] <= 0.92
-    assert vm["friction_cancelled"] >= 0.9
-    assert abs(vm["coulomb_felt_N"]) < 0.1 * vm["coulomb_felt_uncompensated_N"]
-    assert vm["energy_growth_1_per_s"] < 0.05 and vm["diverged"] is False
+    assert 0.70 < vm["coulomb_felt_uncompensated_N"] < 0.80                         # 0.744
+    assert 0.99 <= vm["friction_cancelled"] <= 1.0                                   # 0.998
+    assert abs(vm["coulomb_felt_N"]) < 0.01 * vm["coulomb_felt_uncompensated_N"]     # 1.2e-3 N
+    assert abs(vm["energy_growth_1_per_s"]) < 1e-3 and vm["diverged"] is False       # 7.5e-6
     json.dumps(vm, allow_nan=False)
 
 
 def test_friction_compensation_level_scales_the_cancelled_share() -> None:
     half = load_problem(paper_plant(level=0.5))
     vm = verification_metrics(half, half.joints[0], joint_gains(half.joints[0]))
-    assert 0.4 < vm["friction_cancelled"] < 0.6
+    assert vm["friction_cancelled"] == pytest.approx(0.5, abs=0.01)                  # 0.5002
     assert vm["friction_compensation_level"] == 0.5
 
 
@@ -142,7 +141,7 @@ def test_experiment_traces_pairs() -> None:
         assert pair["uncompensated"].info["friction_level"] == 0.0
     rb = out["rubber-band"]
     # compensation brings the hand's force closer to the environment's
-    assert rb["compensated"].metrics["force_rms_N"] < 0.5 * rb["uncompensated"].metrics["force_rms_N"]
+    assert rb["compensated"].metrics["force_rms_N"] < 0.25 * rb["uncompensated"].metrics["force_rms_N"]  # 0.09 vs 0.58 N
 
 
 def test_unstable_gains_show_energy_growth() -> None:
@@ -150,9 +149,10 @@ def test_unstable_gains_show_energy_growth() -> None:
     j = p.joints[0]
     stable, unstable = joint_gains(j, m_s_ff=0.05), joint_gains(j, m_s_ff=0.5)
     assert not certify_box(plants(j), unstable, j.controller.tau).absolutely_stable
-    assert simulate(p, stable, "rubber-band").metrics["energy_growth_1_per_s"] < 0.05
+    assert abs(simulate(p, stable, "rubber-band").metrics["energy_growth_1_per_s"]) < 1e-3   # -9e-5
     grow = simulate(p, unstable, "rubber-band").metrics
-    assert grow["energy_growth_1_per_s"] > 0.5 or grow["diverged"]
+    assert grow["diverged"] is False                                                 # 6 s is not enough to overflow
+    assert grow["energy_growth_1_per_s"] == pytest.approx(1.01, rel=0.1)             # 1.011 1/s
 
 
 def test_witness_trace_grows_at_the_predicted_rate() -> None:
@@ -165,7 +165,7 @@ def test_witness_trace_grows_at_the_predicted_rate() -> None:
     w = find_witness(nominal_plant(j), g, j.controller.tau, verdict)
     assert w is not None and w["growth_rate_1_per_s"] > 0
     tr = witness_trace(j, g, w)
-    assert tr.metrics["energy_growth_1_per_s"] == pytest.approx(w["growth_rate_1_per_s"], rel=0.2)
+    assert tr.metrics["energy_growth_1_per_s"] == pytest.approx(w["growth_rate_1_per_s"], rel=0.03)  # 0.3 % off
 
 
 # ------------------------------------------------------------------------------------------
@@ -246,7 +246,7 @@ def test_gains_sources(tmp_path) -> None:
         resolve_gains(path, j)
     with pytest.raises(InputError, match="--scenario: must be one of rubber-band, free-space"):
         simulate(p, None, "nowhere")
-    assert isinstance(resolve_gains(Gains(k=3.0, w0=10.0), j), Gains)
+    assert resolve_gains(Gains(k=3.0, w0=10.0, m_s_ff=0.2), j) == Gains(k=3.0, w0=10.0, m_s_ff=0.2)
 
 
 def test_package_api_is_callable_after_the_module_import() -> None:
@@ -295,7 +295,7 @@ def test_transport_delay_adds_to_the_hold() -> None:
     assert tr.info["h_s"] == pytest.approx(2.5e-4)
     z = impedance_at(tr, 5.0)
     assert two_port(j, joint_gains(j)).tau == pytest.approx(0.0025)
-    assert abs(z / model_zt(two_port(j, joint_gains(j)), 5.0, env) - 1) < 0.03
+    assert abs(z / model_zt(two_port(j, joint_gains(j)), 5.0, env) - 1) < 0.006       # 1.2e-3
     assert abs(z / model_zt(TwoPort(nominal_plant(j), joint_gains(j), 0.0005), 5.0, env) - 1) > 0.03
 
 
@@ -330,14 +330,15 @@ def test_continuous_controller_with_friction_and_quantisation() -> None:
     assert tr.info["sampled"] is False and tr.info["rate_hz"] is None
     assert np.max(np.abs(tr.f_fs)) == pytest.approx(0.6, abs=1e-9)
     vm = verification_metrics(p, p.joints[0], joint_gains(p.joints[0]))
-    assert vm["friction_cancelled"] > 0.9 and 0.65 < vm["inertia_cancelled"] < 0.85
+    assert vm["friction_cancelled"] > 0.99 and 0.69 < vm["inertia_cancelled"] < 0.74   # 0.9994, 0.713
 
 
 def test_sine_ramp_in_and_massless_arm() -> None:
     spec = parse_scenario({"name": "s", "operator": {"motion": "sine", "amplitude": 0.01, "frequency_hz": 1.0,
                                                      "ramp_in_s": 1.0}})
     x = intended_motion(spec.operator, np.array([0.0, 0.25, 1.25]))
-    assert x[0] == 0 and 0 < x[1] < 0.005 and x[2] == pytest.approx(0.01)
+    # smooth step 3u² - 2u³ at u = 1/4 times sin(π/2) = 1
+    assert x[0] == 0 and x[1] == pytest.approx(0.01 * 0.15625, rel=1e-12) and x[2] == pytest.approx(0.01)
     raw = paper_plant(m_s_ff=0.0)
     raw["robot"]["slave"]["mass"] = 0.0
     p = load_problem(raw)

@@ -430,7 +430,8 @@ def test_sigkill_then_resume_local(tmp_path):
 
 @pytest.fixture(scope="module")
 def cluster():
-    distributed = pytest.importorskip("distributed")
+    import distributed  # a declared test dependency: missing is a failure, not a skip
+
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                                   dashboard_address=None, silence_logs=40) as c:
         yield c
@@ -471,13 +472,17 @@ def test_dask_sigkill_then_resume(cluster, tmp_path):
 
 
 def test_small_optimize_sweep(tmp_path):
-    pytest.importorskip("synth.optimize")
     sw = load_sweep(write_sweep(tmp_path, {"method": "optimize", "grid": {"robot.slave.damping": [1.2, 4.8]}}))
     df = run_sweep(sw, tmp_path, workers=0).frame
-    assert len(df) == 2 and set(df["status"]) <= {"optimal", "optimal_inaccurate", "infeasible", "not_verified"}
-    ok = df[df["status"] == "optimal"]
-    assert len(ok) >= 1 and ok["absolutely_stable"].all()
-    assert (ok["m_s_ff"] >= 0).all() and (ok["m_s_ff"] <= 0.71 + 1e-9).all()
-    if len(ok) == 2:  # more slave damping admits at least as much inertia cancellation
-        assert ok["inertia_cancellation"].iloc[1] >= ok["inertia_cancellation"].iloc[0] - 1e-6
-    assert math.isfinite(df["t_point_s"].iloc[0])
+    assert list(df["status"]) == ["optimal", "optimal"] and df["absolutely_stable"].all()
+    # each row is what the optimizer gives for that point (objectives 1.6328 and 1.2044)
+    for i, b_s in enumerate((1.2, 4.8)):
+        problem = load_problem(PSM, [f"robot.slave.damping={b_s}"])
+        ref = solve_joint(problem, problem.joints[0], "optimize", False)
+        assert df["objective"].iloc[i] == pytest.approx(ref.objective, rel=1e-9)
+        assert df["m_s_ff"].iloc[i] == pytest.approx(ref.gains.m_s_ff, rel=1e-6)
+    assert df["objective"].iloc[0] == pytest.approx(1.6328, rel=1e-3)
+    assert df["objective"].iloc[1] == pytest.approx(1.2044, rel=1e-3)
+    # more slave damping admits more inertia cancellation (5.6 % -> 10.3 % of m_s)
+    assert 0.05 < df["inertia_cancellation"].iloc[0] < 0.065 < 0.095 < df["inertia_cancellation"].iloc[1] < 0.11
+    assert df["t_point_s"].iloc[0] > 0
