@@ -42,7 +42,7 @@ no expression with any optimizer.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -160,10 +160,10 @@ def certify(tp: TwoPort) -> Verdict:
     else:
         verdict = _grid(tp)
     if not poles.holds:
-        return _replace(verdict, absolutely_stable=False, binding="poles",
+        return replace(verdict, absolutely_stable=False, binding="poles",
                         message="conditions 1-2 fail: k, the masses and w0 must be >= 0 (> 0 for w0)",
                         conditions=(poles, *verdict.conditions))
-    return _replace(verdict, conditions=(poles, *verdict.conditions))
+    return replace(verdict, conditions=(poles, *verdict.conditions))
 
 
 def certify_box(plants: list[Plant], gains: Gains, tau: float) -> Verdict:
@@ -186,7 +186,7 @@ def certify_box(plants: list[Plant], gains: Gains, tau: float) -> Verdict:
     verdicts = [(certify(TwoPort(p, gains, tau)), p) for p in plants]
     worst, plant = min(verdicts, key=lambda vp: (vp[0].absolutely_stable, _score(vp[0])))
     if len(plants) > 1:
-        worst = _replace(worst, corner={"m_m": plant.m_m, "b_m": plant.b_m, "m_s": plant.m_s, "b_s": plant.b_s})
+        worst = replace(worst, corner={"m_m": plant.m_m, "b_m": plant.b_m, "m_s": plant.m_s, "b_s": plant.b_s})
     return worst
 
 
@@ -506,7 +506,7 @@ def _grid(tp: TwoPort) -> Verdict:
     c_c = Condition("3c", vc >= -TOL and tail_ok, 1.0 + vc, wc)
     verdict = _verdict((c_a, c_b, c_c), 1.0 + vc, wc, "grid", low_end, _margin_min(tp, grid))
     if not tail_ok and verdict.absolutely_stable:
-        return _replace(verdict, absolutely_stable=False, binding="3c",
+        return replace(verdict, absolutely_stable=False, binding="3c",
                         message="not certified: no tail bound holds below 1e9 rad/s (b_c too large against the dampings)")
     return verdict
 
@@ -563,8 +563,3 @@ def _score(v: Verdict) -> float:
 def _finite(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
-
-def _replace(v: Verdict, **changes: Any) -> Verdict:
-    from dataclasses import replace
-
-    return replace(v, **changes)

@@ -79,7 +79,7 @@ def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = Tr
     tau = joint.controller.tau
     solver: dict[str, Any]
     if method == "paper-rules":
-        gains = paper_rules_gains(joint)
+        gains = paper_rules_design(corner_plants, joint_gains(joint))
         status, solver = Status.OPTIMAL, {"backend": "rule (14)", "status": "optimal"}
     else:
         from .optimize import optimize_joint
@@ -95,9 +95,9 @@ def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = Tr
                   or (verdict.message if verdict else f"the {method} backend found no design ({status.value})"))
         if status.has_solution:
             status = Status.NOT_VERIFIED
-    k, w0 = (gains.k, gains.w0) if gains is not None else (joint_gains(joint).k, joint_gains(joint).w0)
-    baselines = _baselines(joint, corner_plants, k, w0, tau, gains)
-    rules = rule_bounds(corner_plants, k, w0, tau).__dict__
+    ref = gains if gains is not None else joint_gains(joint)    # baselines share its k, w0, b_c
+    baselines = _baselines(joint, corner_plants, ref, tau)
+    rules = rule_bounds(corner_plants, ref.k, ref.w0, tau).__dict__
     verified = verdict is not None and verdict.absolutely_stable and gains is not None
     sim = None
     if verified and simulate:
@@ -106,7 +106,7 @@ def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = Tr
         sim = verification_metrics(problem, joint, gains)  # type: ignore[arg-type]
     m_s = nominal_plant(joint).m_s
     return JointResult(
-        name=joint.name, status=status if verified or not status.has_solution else Status.NOT_VERIFIED,
+        name=joint.name, status=status,
         gains=gains if verified else None,
         objective=objective(joint, gains, corner_plants) if verified else math.nan,
         metric=joint.objective.metric,  # type: ignore[union-attr]
@@ -117,19 +117,16 @@ def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = Tr
         simulation=sim, reason=reason)
 
 
-def paper_rules_gains(joint: Joint) -> Gains:
-    """The paper's design: k and w0 as stated, ``m_s_ff`` from rule (14), other feed-forward 0."""
-    g = joint_gains(joint)
-    worst = min(plants(joint), key=lambda p: p.b_m * p.b_s)
-    return Gains(k=g.k, w0=g.w0, m_s_ff=paper_rule(worst, g.k, g.w0), b_c=g.b_c)
-
-
-def _baselines(joint: Joint, corner_plants: list[Plant], k: float, w0: float, tau: float,
-               chosen: Gains | None) -> tuple[Baseline, ...]:
-    b_c = chosen.b_c if chosen is not None else joint_gains(joint).b_c
+def paper_rules_design(corner_plants: list[Plant], ref: Gains) -> Gains:
+    """The paper's design at ``ref``'s k, w0 and b_c: ``m_s_ff`` from rule (14) for the least
+    damped corner of the box, the other feed-forward 0."""
     worst = min(corner_plants, key=lambda p: p.b_m * p.b_s)
-    designs = {"paper_rules": Gains(k=k, w0=w0, m_s_ff=paper_rule(worst, k, w0), b_c=b_c),
-               "no_feedforward": Gains(k=k, w0=w0, b_c=b_c)}
+    return Gains(k=ref.k, w0=ref.w0, m_s_ff=paper_rule(worst, ref.k, ref.w0), b_c=ref.b_c)
+
+
+def _baselines(joint: Joint, corner_plants: list[Plant], ref: Gains, tau: float) -> tuple[Baseline, ...]:
+    designs = {"paper_rules": paper_rules_design(corner_plants, ref),
+               "no_feedforward": Gains(k=ref.k, w0=ref.w0, b_c=ref.b_c)}
     return tuple(Baseline(name, g, objective(joint, g, corner_plants), certify_box(corner_plants, g, tau))
                  for name, g in designs.items())
 

@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .problem import GAIN_NAMES, Environment, Joint
+from .problem import GAIN_NAMES, Environment, Joint, gain_bounds
 
 Complex = NDArray[np.complex128]
 
@@ -193,8 +193,6 @@ def band_omega(joint: Joint) -> NDArray[np.float64]:
 
 def joint_gains(joint: Joint, **changes: float) -> Gains:
     """The gains stated in ``joint.controller.gains`` (missing ``w0`` = middle of its bounds)."""
-    from .problem import gain_bounds
-
     d = joint.controller.gains.model_dump()
     if d.get("w0") is None:
         lo, hi = gain_bounds(joint)["w0"]

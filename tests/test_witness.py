@@ -67,6 +67,18 @@ def assert_passive(w: dict) -> None:
         assert all(v >= 0 and math.isfinite(v) for v in w[side].values()), w
 
 
+def confirmed_witness(plant: Plant, g: Gains, tau: float, v: object) -> dict:
+    """``find_witness`` for an unstable verdict, checked: passive terminations, growth > 0, and
+    ``s = growth + jω`` a root of the true delayed characteristic function."""
+    w = find_witness(plant, g, tau, v)
+    assert w is not None and w["growth_rate_1_per_s"] > 0
+    assert_passive(w)
+    s = complex(w["growth_rate_1_per_s"], w["frequency_rad_s"])
+    f, size = true_delta(plant, g, tau, w["hand"], w["environment"], s)
+    assert abs(f) < 1e-8 * size
+    return w
+
+
 # --------------------------------------------------------------------------------------------
 # the worked example (DESIGN.md §3): boundary m_s_ff = 0.6488 kg at ≈ 53.3 rad/s
 
@@ -119,12 +131,8 @@ def test_witness_with_delay_is_a_root_of_the_true_delayed_loop() -> None:
     g = gains(0.66)
     v = certify(TwoPort(PLANT, g, tau))
     assert not v.absolutely_stable
-    w = find_witness(PLANT, g, tau, v)
-    assert w is not None
-    assert_passive(w)
+    w = confirmed_witness(PLANT, g, tau, v)
     s = complex(w["growth_rate_1_per_s"], w["frequency_rad_s"])
-    f, size = true_delta(PLANT, g, tau, w["hand"], w["environment"], s)
-    assert abs(f) < 1e-8 * size
     # the same terminations without delay give a different loop: s is not its root
     f0, size0 = true_delta(PLANT, g, 0.0, w["hand"], w["environment"], s)
     assert abs(f0) > 1e-4 * size0
@@ -158,12 +166,7 @@ def test_slave_port_3b_failure_has_witness() -> None:
     g = Gains(k=2000.0, w0=2 * math.pi * 20)
     v = certify(TwoPort(pl, g, tau))
     assert not v.absolutely_stable and not next(c for c in v.conditions if c.name == "3b").holds
-    w = find_witness(pl, g, tau, v)
-    assert w is not None and w["growth_rate_1_per_s"] > 0
-    assert_passive(w)
-    s = complex(w["growth_rate_1_per_s"], w["frequency_rad_s"])
-    f, size = true_delta(pl, g, tau, w["hand"], w["environment"], s)
-    assert abs(f) < 1e-8 * size
+    confirmed_witness(pl, g, tau, v)
 
 
 def test_damping_feedforward_failure_just_above_dc_has_witness() -> None:
@@ -173,12 +176,7 @@ def test_damping_feedforward_failure_just_above_dc_has_witness() -> None:
     for tau in (0.0, 1 / (2 * 1000.0)):
         v = certify(TwoPort(pl, g, tau))
         assert not v.absolutely_stable
-        w = find_witness(pl, g, tau, v)
-        assert w is not None and w["growth_rate_1_per_s"] > 0
-        assert_passive(w)
-        s = complex(w["growth_rate_1_per_s"], w["frequency_rad_s"])
-        f, size = true_delta(pl, g, tau, w["hand"], w["environment"], s)
-        assert abs(f) < 1e-8 * size
+        confirmed_witness(pl, g, tau, v)
     # with b_s_ff = 1.9 < 2 the same design is stable and nothing is found
     g_ok = g.with_(b_s_ff=1.9)
     assert certify(TwoPort(pl, g_ok, 0.0)).absolutely_stable
