@@ -173,10 +173,10 @@ class Controller(StrictModel):
     Attributes
     ----------
     rate_hz : float or None
-        Loop rate; when given every controller force is delayed by
-        ``tau = 1/(2 rate_hz) + delay_s`` (docs/theory.md §1).
+        Loop rate of the sampled controller, certified by the exact sampled-data criterion
+        (docs/theory.md §2b); ``None`` for the continuous controller of the paper.
     delay_s : float
-        Extra transport delay, s.
+        Extra transport delay, s: a whole number of samples ``d = delay_s·rate_hz``.
     gains : GainValues
         Current or starting gains.
     free : list of str
@@ -220,8 +220,9 @@ class Controller(StrictModel):
 
     @property
     def tau(self) -> float:
-        """Loop delay of the sampled-controller model, s: ``1/(2 rate_hz) + delay_s``, 0 when
-        continuous (no ``rate_hz``)."""
+        """Delay of the continuous half-period model of a sampled loop, s: ``1/(2 rate_hz) +
+        delay_s``, 0 when continuous. The transparency objective uses it (its band lies far below Nyquist), and the comparison with
+        the old stability model (docs/theory.md §3); stability is never certified with it."""
         if self.rate_hz is None:
             return 0.0
         return 0.5 / self.rate_hz + self.delay_s
