@@ -221,8 +221,9 @@ class Controller(StrictModel):
     @property
     def tau(self) -> float:
         """Delay of the continuous half-period model of a sampled loop, s: ``1/(2 rate_hz) +
-        delay_s``, 0 when continuous. The transparency objective uses it (its band lies far below Nyquist), and the comparison with
-        the old stability model (docs/theory.md §3); stability is never certified with it."""
+        delay_s``, 0 when continuous. The transparency objective uses it (its band lies far
+        below Nyquist), as does the comparison with the old stability model (docs/theory.md §3);
+        stability is never certified with it."""
         if self.rate_hz is None:
             return 0.0
         return 0.5 / self.rate_hz + self.delay_s
