@@ -17,7 +17,11 @@ if TYPE_CHECKING:
     from synth.spec.problem import Problem
     from synth.result import DesignResult
 
-__all__ = ["check_table", "console", "gains_text", "sensitivity_tables", "solve_tables", "sweep_table"]
+MUCH_LESS = 1.2
+"""The solve output names the old delay model's feed-forward limit when it exceeds the exact
+sampled one by this factor or more."""
+
+__all__ = ["MUCH_LESS", "check_table", "console", "delay_model_note", "gains_text", "sensitivity_tables", "solve_tables", "sweep_table"]
 
 _CONSOLE: Console | None = None
 
@@ -99,6 +103,30 @@ def check_table(problem: "Problem", verdicts: dict[str, "Verdict"]) -> None:
                       f"oscillation grows at {w['growth_rate_1_per_s']:.3g} 1/s")
 
 
+def delay_model_note(comparison: dict[str, Any] | None) -> str | None:
+    """The one line ``solve`` prints about the old half-period-delay model, or None.
+
+    Only where the exact sampled criterion allows much less inertia feed-forward than that
+    model (by :data:`MUCH_LESS` or more, or none at all): an engineer who tuned with the paper's
+    analysis must see that the sampled loop is the limit. result.json keeps the comparison
+    either way.
+
+    Parameters
+    ----------
+    comparison : dict or None
+        :func:`synth.certify.rules.delay_model_comparison` of a joint.
+
+    Returns
+    -------
+    str or None
+    """
+    if not comparison:
+        return None
+    ratio = comparison.get("ratio")
+    much_less = ratio >= MUCH_LESS if ratio is not None else comparison["m_s_ff_delay_model_kg"] > 0
+    return str(comparison["message"]) if much_less else None
+
+
 def solve_tables(result: "DesignResult", path: Path, problem: "Problem | None" = None) -> None:
     """Print the chosen gains beside the baselines, then the certificate of each joint.
 
@@ -139,8 +167,9 @@ def solve_tables(result: "DesignResult", path: Path, problem: "Problem | None" =
         if r:
             con.print(f"  m_s_ff limits at this k, w0: paper rule (14) {r['paper']:.4g} kg · corrected rule "
                       f"{r['corrected']:.4g} kg · exact boundary {r['exact']:.4g} kg")
-        if j.delay_model_comparison:
-            con.print(f"  {j.delay_model_comparison['message']}")
+        note = delay_model_note(j.delay_model_comparison)
+        if note:
+            con.print(f"  {note}")
         nlp = j.solver.get("nlp") if isinstance(j.solver, dict) else None
         if nlp:
             grid = j.solver.get("grid", {})
