@@ -23,6 +23,7 @@ above at those roots, at θ = π and in the DC limit, and never samples.
 
 from __future__ import annotations
 
+import cmath
 import math
 from dataclasses import replace
 
@@ -32,7 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 from synth.certify.checker import verdict_from
 from synth.certify.verdict import SAMPLED_CLASS, TOL, Condition, Verdict
 from synth.model.controller import DiscreteController
-from synth.certify.sampled_polys import build_polys, filter_poles, positive_roots
+from synth.certify.sampled_polys import ControllerPolys, build_polys, controller_polys, positive_roots
 
 Real = NDArray[np.float64]
 
@@ -139,13 +140,35 @@ def _theta(t0: float, w: Real) -> Real:
     return 2.0 * np.arctan(t0 * np.sqrt(w))
 
 
+def _pole_radius(a: tuple[float, ...]) -> float:
+    """Largest ``|z|`` among the poles of a filter of denominator ``a`` (ascending in ``z⁻¹``).
+
+    The roots of ``a`` read in descending powers of ``z`` (:func:`synth.certify.sampled_polys.filter_poles`), in closed form
+    for the first- and second-order Tustin denominators (Python floats: no array overhead).
+    """
+    a = list(a)
+    while a and a[-1] == 0.0:
+        a.pop()
+    if len(a) <= 1:
+        return 0.0
+    if a[0] == 0.0:
+        return math.inf                      # a pole at z = ∞ (filter_poles gives inf too)
+    if len(a) == 2:
+        return abs(-a[1] / a[0])
+    if len(a) == 3:
+        r = cmath.sqrt(complex(a[1] * a[1] - 4.0 * a[0] * a[2]))
+        return max(abs((-a[1] + r) / (2 * a[0])), abs((-a[1] - r) / (2 * a[0])))
+    return float(np.max(np.abs(np.roots(a))))
+
+
 def _poles(ctrl: DiscreteController) -> Condition:
     """Conditions 1–2: estimator poles strictly inside |z| = 1 and ``k >= 0``."""
     worst = 0.0
+    seen: list[tuple[float, ...]] = []
     for f in (ctrl.velocity, ctrl.acceleration, ctrl.damper):
-        p = filter_poles(f)
-        if p.size:
-            worst = max(worst, float(np.max(np.abs(p))))
+        if f.a not in seen:                  # the damper is the velocity estimator (one filter)
+            seen.append(f.a)
+            worst = max(worst, _pole_radius(f.a))
     ok = ctrl.k >= 0 and worst < 1.0
     return Condition("poles", bool(ok), 1.0 if ok else 0.0, None)
 
@@ -172,12 +195,25 @@ def certify_sampled(ctrl: DiscreteController, b_m: float, b_s: float) -> Verdict
         ``θ·rate_hz`` in rad/s, ``conditions = (poles, 3a, 3b, 3c)``; ``dc_margin`` is the DC limit
         of μ.  What it proves: :data:`CERTIFICATE_CLASS`.
     """
+    return _certify(ctrl, b_m, b_s, _shared(ctrl))
+
+
+def _shared(ctrl: DiscreteController) -> tuple[Condition, ControllerPolys, Real]:
+    """What every damping corner of ``ctrl`` shares: conditions 1–2, the controller-only
+    polynomials and the critical points θ of ``Re Z11`` (they do not depend on ``b_m``)."""
+    cp = controller_polys(ctrl)
+    return _poles(ctrl), cp, _theta(cp.t0, positive_roots(cp.crit_re))
+
+
+def _certify(ctrl: DiscreteController, b_m: float, b_s: float,
+             shared: tuple[Condition, ControllerPolys, Real]) -> Verdict:
+    """:func:`certify_sampled` on the parts of :func:`_shared`."""
     rate = ctrl.rate_hz
-    poles = _poles(ctrl)
-    pl = build_polys(ctrl, b_m, b_s)
-    th_re = _theta(pl.t0, positive_roots(pl.crit_re))
-    th_eta = _theta(pl.t0, positive_roots(pl.crit_eta))
-    th_q = _theta(pl.t0, positive_roots(pl.qv))
+    poles, cp, th_re = shared
+    pl = build_polys(ctrl, b_m, b_s, base=cp)
+    r_eta, r_q = positive_roots(pl.crit_eta), positive_roots(pl.qv)
+    th_c = _theta(pl.t0, np.concatenate([r_eta, r_q]))
+    th_eta, th_q = th_c[: r_eta.size], th_c[r_eta.size:]
     theta0 = min(ctrl.w0 / rate, 1.0)
     grid = np.exp(np.log(1e-4 * theta0) + _MU_GRID * (math.log(math.pi) - math.log(1e-4 * theta0)))
     cand = np.concatenate([th_eta, th_q])
@@ -233,13 +269,13 @@ def certify_sampled(ctrl: DiscreteController, b_m: float, b_s: float) -> Verdict
     mu_all = np.concatenate([mu[n_re: n_re + n_c], mu[i_grid]])
     th_mu = np.concatenate([cand, th_all[i_grid]])
     k_mu = int(np.argmin(mu_all))
-    verdict = verdict_from((c_a, c_b, c_c), min_eta, w_star, "exact", dc_margin,
-                           (float(mu_all[k_mu]), float(th_mu[k_mu]) * rate), CERTIFICATE_CLASS)
-    if not poles.holds:
-        return replace(verdict, absolutely_stable=False, binding="poles",
-                       message="conditions 1-2 fail: k must be >= 0 and every estimator pole strictly inside |z| = 1",
-                       conditions=(poles, *verdict.conditions))
-    return replace(verdict, conditions=(poles, *verdict.conditions))
+    margin = (float(mu_all[k_mu]), float(th_mu[k_mu]) * rate)
+    if poles.holds:     # the first failing condition is one of 3a-3c, named as verdict_from does
+        return verdict_from((poles, c_a, c_b, c_c), min_eta, w_star, "exact", dc_margin, margin, CERTIFICATE_CLASS)
+    verdict = verdict_from((c_a, c_b, c_c), min_eta, w_star, "exact", dc_margin, margin, CERTIFICATE_CLASS)
+    return replace(verdict, absolutely_stable=False, binding="poles",
+                   message="conditions 1-2 fail: k must be >= 0 and every estimator pole strictly inside |z| = 1",
+                   conditions=(poles, *verdict.conditions))
 
 
 def certify_sampled_box(ctrl: DiscreteController, dampings: list[tuple[float, float]]) -> Verdict:
@@ -256,7 +292,8 @@ def certify_sampled_box(ctrl: DiscreteController, dampings: list[tuple[float, fl
     """
     if not dampings:
         raise ValueError("dampings must list at least one (b_m, b_s) pair")
-    verdicts = [(certify_sampled(ctrl, bm, bs), (bm, bs)) for bm, bs in dampings]
+    shared = _shared(ctrl)
+    verdicts = [(_certify(ctrl, bm, bs, shared), (bm, bs)) for bm, bs in dampings]
     worst, (bm, bs) = min(verdicts, key=lambda vc: (vc[0].absolutely_stable, vc[0].margin))
     if len(dampings) > 1:
         worst = replace(worst, corner={"b_m": float(bm), "b_s": float(bs)})

@@ -46,13 +46,15 @@ import numpy as np
 import numpy.polynomial.polynomial as P
 from numpy.typing import NDArray
 
-from synth.certify.roots import aberth as _aberth, backward_errors as _backward_errors
+from scipy.linalg.lapack import dgeev as _dgeev
+
+from synth.certify.roots import aberth as _aberth
 from synth.model.controller import DiscreteController, DiscreteFilter
 
 Real = NDArray[np.float64]
 Cplx = NDArray[np.complex128]
 
-__all__ = ["SampledPolys", "build_polys", "positive_roots", "filter_poles", "common_denominator"]
+__all__ = ["SampledPolys", "ControllerPolys", "build_polys", "controller_polys", "positive_roots", "filter_poles", "common_denominator"]
 
 
 @lru_cache(maxsize=64)
@@ -202,7 +204,192 @@ def _odd_over_t(c: NDArray, t0: float) -> NDArray:
     return c[1::2] / t0
 
 
-def build_polys(ctrl: DiscreteController, b_m: float, b_s: float) -> SampledPolys:
+@lru_cache(maxsize=64)
+def _abs_basis(n: int) -> Real:
+    """``|_basis(n)|``: the binomial magnitudes of the basis rows, shape (n+1, n+1)."""
+    rows = np.abs(_basis(n))
+    rows.flags.writeable = False
+    return rows
+
+
+def _pconv(a: list[float], b: list[float]) -> list[float]:
+    """Product of two short ascending coefficient lists (Python floats)."""
+    out = [0.0] * (len(a) + len(b) - 1)
+    for i, x in enumerate(a):
+        for j, y in enumerate(b):
+            out[i + j] += x * y
+    return out
+
+
+def _quotient(g: list[float], a: list[float]) -> list[float] | None:
+    """``g / a`` for a quadratic ``g`` and a linear ``a`` when ``a`` divides ``g`` (as :func:`common_denominator` decides).
+
+    ``a_A = a_V²`` bit-exact gives ``a_V``; otherwise the quotient of the division when its
+    remainder is round-off (below ``1e-12 max|g|``, :func:`_divides`), else None.
+    """
+    if g == _pconv(a, a):
+        return a
+    q1 = g[2] / a[1]
+    q0 = (g[1] - q1 * a[0]) / a[1]
+    if abs(g[0] - q0 * a[0]) <= 1e-12 * max(abs(x) for x in g):
+        return [q0, q1]
+    return None
+
+
+def _numerators(ctrl: DiscreteController) -> tuple[list[list[float]], int]:
+    """Rows ``N11, N12, N21, G`` (ascending in ``z⁻¹``, one length) of ``K = N/G`` without the delay, and ``n``.
+
+    For the shipped structure (``A`` over ``a_V²``, the damper over ``a_V``, bit-exact from
+    Tustin) the common denominator is ``a_A`` and the cofactors are ``1`` and ``a_V``, found with
+    Python floats; any other filters go through :func:`common_denominator`.
+    """
+    fa_, fv_, fd_ = ctrl.acceleration, ctrl.velocity, ctrl.damper
+    aa, av, ad = list(fa_.a), list(fv_.a), list(fd_.a)
+    quot = _quotient(aa, av) if len(av) == 2 and ad == av and len(aa) == 3 else None
+    if quot is not None:
+        gz, q_a, q_v, q_d = aa, [1.0], quot, quot
+    else:
+        g_arr, quot = common_denominator((fa_, fv_, fd_))
+        gz, (q_a, q_v, q_d) = g_arr.tolist(), [q.tolist() for q in quot]
+    damp = [ctrl.b_c * x for x in _pconv(list(fd_.b), q_d)]
+    acc, vel = _pconv(list(fa_.b), q_a), _pconv(list(fv_.b), q_v)
+    n = max(len(gz), len(damp), len(acc), len(vel)) - 1
+
+    def pad(c: list[float]) -> list[float]:
+        return c + [0.0] * (n + 1 - len(c))
+
+    kg, damp, acc, vel = pad([ctrl.k * x for x in gz]), pad(damp), pad(acc), pad(vel)
+    n11 = [x + y for x, y in zip(kg, damp)]
+    n12 = [x + ctrl.m_m_ff * a + ctrl.b_m_ff * v for x, a, v in zip(n11, acc, vel)]
+    n21 = [x + ctrl.m_s_ff * a + ctrl.b_s_ff * v for x, a, v in zip(n11, acc, vel)]
+    return [n11, n12, n21, pad(list(gz))], n
+
+
+@dataclass(frozen=True)
+class ControllerPolys:
+    """The parts of :class:`SampledPolys` that depend on the controller only (not on ``b_m``, ``b_s``).
+
+    Built once by :func:`controller_polys` and shared by every damping corner of a box.  Each
+    ``e_*`` is the coefficient-wise bound of the polynomial of the same name (module docstring).
+
+    Attributes
+    ----------
+    t0, tau : float
+        ``tan(w0 T/2)`` and ``T/2``.
+    d : int
+        Whole-sample delay.
+    g, e_g : ndarray
+        ``g = (1+t²)^d |G0|²`` in ``w``.
+    re_e, e_re_e : ndarray
+        ``Re[(t+j) M11 G*]/t`` in ``w`` (``A1 = b_m g - τ re_e``).
+    re_w, e_rew : ndarray
+        ``Re W``.
+    tau4_imw2, e_tau4_imw2 : ndarray
+        ``τ⁴ (Im W / t)²``.
+    p1, e_p1, p2, e_p2 : ndarray
+        ``P1 = 2 (1+t²) g0 m0`` and ``P2 = (2 + 4d) t0² g0 m0 + (1+t²)(2 m0 g0' + g0 m0')`` with
+        ``m0 = |M12|²|M21|²`` (undelayed): the critical-point polynomial of η is ``S' P1 - S P2``.
+    crit_re : ndarray
+        Critical points of ``Re Z11 = b_m - τ re_e/g``: ``-τ (re_e' g - re_e g')`` (no ``b_m``),
+        round-off already trimmed.
+    """
+
+    t0: float
+    tau: float
+    d: int
+    g: Real
+    e_g: Real
+    re_e: Real
+    e_re_e: Real
+    re_w: Real
+    e_rew: Real
+    tau4_imw2: Real
+    e_tau4_imw2: Real
+    p1: Real
+    e_p1: Real
+    p2: Real
+    e_p2: Real
+    crit_re: Real
+
+
+def controller_polys(ctrl: DiscreteController) -> ControllerPolys:
+    """The controller-only polynomials of the module docstring (shared by all damping corners).
+
+    Parameters
+    ----------
+    ctrl : DiscreteController
+    """
+    tau = 0.5 / ctrl.rate_hz
+    t0 = math.tan(0.5 * ctrl.w0 / ctrl.rate_hz)
+    rows, n = _numerators(ctrl)
+    d = ctrl.delay_samples
+    tp = t0 ** np.arange(max(n + 1, 4 * d + 3))          # powers of t0: t = t0·u
+    zs = np.array(rows)
+    m11, m12, m21, gg = zs @ (_basis(n) * tp[: n + 1])  # undelayed M's and G0 in u, shape (n+1,)
+    e11, e12, e21, eg = np.abs(zs) @ (_abs_basis(n) * tp[: n + 1])   # coefficient bounds
+    # the delay z^-d = (1 - jt)^{2d} / (1 + t²)^d, with the (t + j) = j(1 - jt) of (λ/T)(1 - e^{-jθ}):
+    # (t+j)(1-jt)^{2d} = j(1-jt)^{2d+1} and its square -(1-jt)^{4d+2}; their bounds are the binomials
+    f1 = 1j * (_basis(2 * d + 1)[2 * d + 1] * tp[: 2 * d + 2])
+    e_f1 = _abs_basis(2 * d + 1)[2 * d + 1] * tp[: 2 * d + 2]
+    f2 = -(_basis(4 * d + 2)[4 * d + 2] * tp[: 4 * d + 3])
+    e_f2 = _abs_basis(4 * d + 2)[4 * d + 2] * tp[: 4 * d + 3]
+    cg = np.conj(gg)
+    cv = np.convolve
+    g0 = _even(cv(gg, cg).real)
+    e_g0 = _even(cv(eg, eg))
+    if d:
+        lift = np.array([math.comb(d, i) * t0 ** (2 * i) for i in range(d + 1)])
+        g, e_g = cv(g0, lift), cv(e_g0, lift)
+    else:
+        g, e_g = g0, e_g0
+    e = cv(f1, cv(m11, cg))
+    e_e = cv(e_f1, cv(e11, eg))
+    w = cv(f2, cv(cv(m12, m21), cv(cg, cg)))
+    e_w = cv(e_f2, cv(cv(e12, e21), cv(eg, eg)))
+    m0 = cv(_even(cv(m12, np.conj(m12)).real), _even(cv(m21, np.conj(m21)).real))
+    e_m0 = cv(_even(cv(e12, e12)), _even(cv(e21, e21)))
+    re_e, e_re_e = _odd_over_t(e.real, t0), _odd_over_t(e_e, t0)
+    im_w, e_imw = _odd_over_t(w.imag, t0), _odd_over_t(e_w, t0)
+    t02, tau4 = t0 * t0, tau ** 4
+    gm, e_gm = cv(g0, m0), cv(e_g0, e_m0)
+    p1, e_p1 = _lift1(2.0 * gm, t02), _lift1(2.0 * e_gm, t02)
+    p2 = _add2(((2 + 4 * d) * t02) * gm, _lift1(_add2(2.0 * cv(m0, _der(g0)), cv(g0, _der(m0))), t02))
+    e_p2 = _add2(((2 + 4 * d) * t02) * e_gm, _lift1(_add2(2.0 * cv(e_m0, _der(e_g0)), cv(e_g0, _der(e_m0))), t02))
+    crit_re = -tau * _add2(cv(_der(re_e), g), -cv(re_e, _der(g)))
+    e_cr = tau * _add2(cv(_der(e_re_e), e_g), cv(e_re_e, _der(e_g)))
+    return ControllerPolys(t0, tau, d, g, e_g, re_e, e_re_e, _even(w.real), _even(e_w),
+                           tau4 * cv(im_w, im_w), tau4 * cv(e_imw, e_imw), p1, e_p1, p2, e_p2,
+                           _drop_top_noise(crit_re, e_cr))
+
+
+def _lift1(c: Real, s: float) -> Real:
+    """``(1 + s·w)·c(w)`` (ascending coefficients)."""
+    out = np.empty(len(c) + 1, dtype=c.dtype)
+    out[:-1] = c
+    out[-1] = 0.0
+    out[1:] += s * c
+    return out
+
+
+def _add2(a: Real, b: Real) -> Real:
+    """``a + b`` for ascending coefficient arrays of different lengths."""
+    if len(a) < len(b):
+        a, b = b, a
+    out = a.astype(np.result_type(a, b), copy=True)
+    out[: len(b)] += b
+    return out
+
+
+def _shift(c: Real, s: float) -> Real:
+    """``s·w·c(w)`` (ascending coefficients)."""
+    out = np.empty(len(c) + 1, dtype=c.dtype)
+    out[0] = 0.0
+    np.multiply(c, s, out=out[1:])
+    return out
+
+
+def build_polys(ctrl: DiscreteController, b_m: float, b_s: float,
+                base: ControllerPolys | None = None) -> SampledPolys:
     """The polynomials of the module docstring for ``ctrl`` on arms of damping ``b_m``, ``b_s`` (N·s/m).
 
     Parameters
@@ -210,105 +397,108 @@ def build_polys(ctrl: DiscreteController, b_m: float, b_s: float) -> SampledPoly
     ctrl : DiscreteController
     b_m, b_s : float
         Arm viscous dampings, N·s/m.
+    base : ControllerPolys, optional
+        :func:`controller_polys` of ``ctrl`` when the caller already has it (a box of corners).
     """
-    tau = 0.5 / ctrl.rate_hz
-    t0 = math.tan(0.5 * ctrl.w0 / ctrl.rate_hz)
-    filt = (ctrl.acceleration, ctrl.velocity, ctrl.damper)
-    gz, (q_a, q_v, q_d) = common_denominator(filt)
-    fa, fv, fd = (np.asarray(f.b, dtype=float) for f in filt)
-    damp = ctrl.b_c * np.convolve(fd, q_d)
-    kg = ctrl.k * gz
-    n11 = _add(kg, damp)
-    n12 = _add(kg, damp, ctrl.m_m_ff * np.convolve(fa, q_a), ctrl.b_m_ff * np.convolve(fv, q_v))
-    n21 = _add(kg, damp, ctrl.m_s_ff * np.convolve(fa, q_a), ctrl.b_s_ff * np.convolve(fv, q_v))
-    d = ctrl.delay_samples
-    n = max(len(n11), len(n12), len(n21), len(gz)) - 1
-    zs = np.zeros((4, n + 1))
-    for row, c in enumerate((n11, n12, n21, gz)):
-        zs[row, : len(c)] = c
-    bu = _basis(n) * (t0 ** np.arange(n + 1))            # t = t0·u
-    m11, m12, m21, gg = zs @ bu                          # undelayed M's and G0 in u, shape (n+1,)
-    e11, e12, e21, eg = np.abs(zs) @ np.abs(bu)          # coefficient bounds
-    # the delay z^-d = (1 - jt)^{2d} / (1 + t²)^d: a phase polynomial and a real lift of g0
-    ph = _basis(2 * d)[2 * d] * (t0 ** np.arange(2 * d + 1))
-    eph = np.abs(ph)
-    lift = np.array([math.comb(d, i) * t0 ** (2 * i) for i in range(d + 1)])
-    tj = np.array([1j, t0])                              # t + j
-    etj = np.array([1.0, t0])
-    cg = np.conj(gg)
-    # --- 3a / 3b -----------------------------------------------------------------------------
-    g0 = _even(np.convolve(gg, cg).real)
-    e_g0 = _even(np.convolve(eg, eg))
-    g, e_g = np.convolve(g0, lift), np.convolve(e_g0, lift)
-    e = np.convolve(np.convolve(tj, ph), np.convolve(m11, cg))
-    e_e = np.convolve(np.convolve(etj, eph), np.convolve(e11, eg))
-    a1 = _add(b_m * g, -tau * _odd_over_t(e.real, t0))
-    e_a1 = _add(abs(b_m) * e_g, tau * _odd_over_t(e_e, t0))
-    a2 = _add(a1, (b_s - b_m) * g)
-    e_a2 = _add(e_a1, abs(b_s - b_m) * e_g)
-    crit_re = _add(np.convolve(_der(a1), g), -np.convolve(a1, _der(g)))
-    e_cr = _add(np.convolve(_der(e_a1), e_g), np.convolve(e_a1, _der(e_g)))
-    # --- 3c ----------------------------------------------------------------------------------
-    w = np.convolve(np.convolve(np.convolve(tj, tj), np.convolve(ph, ph)),
-                    np.convolve(np.convolve(m12, m21), np.convolve(cg, cg)))
-    e_w = np.convolve(np.convolve(np.convolve(etj, etj), np.convolve(eph, eph)),
-                      np.convolve(np.convolve(e12, e21), np.convolve(eg, eg)))
-    re_w, e_rew = _even(w.real), _even(e_w)
-    im_w, e_imw = _odd_over_t(w.imag, t0), _odd_over_t(e_w, t0)
-    m0 = np.convolve(_even(np.convolve(m12, np.conj(m12)).real), _even(np.convolve(m21, np.conj(m21)).real))
-    e_m0 = np.convolve(_even(np.convolve(e12, e12)), _even(np.convolve(e21, e21)))
-    t2 = np.array([0.0, t0 * t0])                        # t² in w
-    aa = np.convolve(a1, a2)
-    e_aa = np.convolve(e_a1, e_a2)
-    s = _add(2.0 * np.convolve(aa, t2), -tau * tau * re_w)
-    e_s = _add(2.0 * np.convolve(e_aa, t2), tau * tau * e_rew)
-    qv = _add(4.0 * np.convolve(np.convolve(aa, aa), t2), -4.0 * tau * tau * np.convolve(aa, re_w),
-              -tau ** 4 * np.convolve(im_w, im_w))
-    e_qv = _add(4.0 * np.convolve(np.convolve(e_aa, e_aa), t2), 4.0 * tau * tau * np.convolve(e_aa, e_rew),
-                tau ** 4 * np.convolve(e_imw, e_imw))
-    # η = S / (τ² (1+t²)^{2d+1} g0 √m0): log-derivative times 2 S (1+t²) g0 m0, h = (1+t²) g0
-    one_t2 = np.array([1.0, t0 * t0])
-    h, e_h = np.convolve(one_t2, g0), np.convolve(one_t2, e_g0)
-    g0m0, e_g0m0 = np.convolve(g0, m0), np.convolve(e_g0, e_m0)
-    ds, dh, dm = _der(s), _der(h), _der(m0)
-    crit = _add(2.0 * np.convolve(m0, _add(np.convolve(ds, h), -np.convolve(s, dh))),
-                -np.convolve(s, _add(np.convolve(h, dm), 4.0 * d * t0 * t0 * g0m0)))
-    e_crit = _add(2.0 * np.convolve(e_m0, _add(np.convolve(_der(e_s), e_h), np.convolve(e_s, _der(e_h)))),
-                  np.convolve(e_s, _add(np.convolve(e_h, _der(e_m0)), 4.0 * d * t0 * t0 * e_g0m0)))
-    den_dc = -4.0 * tau * tau * aa[0] * re_w[0]
-    dc = float(qv[0] / den_dc) if den_dc > 0 and re_w[0] < 0 else math.nan
-    return SampledPolys(t0, a1, g, _drop_top_noise(crit_re, e_cr), _drop_top_noise(crit, e_crit),
-                        _drop_top_noise(qv, e_qv), dc)
+    cp = base if base is not None else controller_polys(ctrl)
+    t0, tau = cp.t0, cp.tau
+    cv = np.convolve
+    g, e_g = cp.g, cp.e_g
+    # --- 3a / 3b: A1 = b_m g - τ re_e, A2 = A1 + (b_s - b_m) g -----------------------------------
+    a1 = _add2(b_m * g, -tau * cp.re_e)
+    e_a1 = _add2(abs(b_m) * e_g, tau * cp.e_re_e)
+    a2 = _add2(a1, (b_s - b_m) * g)
+    e_a2 = _add2(e_a1, abs(b_s - b_m) * e_g)
+    # --- 3c: S = 2 A1A2 t² - τ² Re W, Q_v = A1A2 (4 A1A2 t² - 4τ² Re W) - τ⁴ (Im W/t)² ---------------
+    t02, tau2 = t0 * t0, tau * tau
+    aa, e_aa = cv(a1, a2), cv(e_a1, e_a2)
+    s = _add2(_shift(aa, 2.0 * t02), -tau2 * cp.re_w)
+    e_s = _add2(_shift(e_aa, 2.0 * t02), tau2 * cp.e_rew)
+    qv = _add2(cv(aa, _add2(_shift(aa, 4.0 * t02), -4.0 * tau2 * cp.re_w)), -cp.tau4_imw2)
+    e_qv = _add2(cv(e_aa, _add2(_shift(e_aa, 4.0 * t02), 4.0 * tau2 * cp.e_rew)), cp.e_tau4_imw2)
+    # η = S / (τ² (1+t²)^{2d+1} g0 √m0): its log-derivative times 2 S (1+t²) g0 m0 is S' P1 - S P2
+    crit = _add2(cv(_der(s), cp.p1), -cv(s, cp.p2))
+    e_crit = _add2(cv(_der(e_s), cp.e_p1), cv(e_s, cp.e_p2))
+    den_dc = -4.0 * tau2 * aa[0] * cp.re_w[0]
+    dc = float(qv[0] / den_dc) if den_dc > 0 and cp.re_w[0] < 0 else math.nan
+    return SampledPolys(t0, a1, g, cp.crit_re, _drop_top_noise(crit, e_crit), _drop_top_noise(qv, e_qv), dc)
 
 
 def _newton_steps(c: Real, x: Real, steps: int = 2) -> Real:
     """Newton steps on ``sum c_i x^i`` at real ``x > 0``, evaluated in ``1/x`` where ``x > 1``.
 
     With ``y = 1/x`` and ``r(y) = sum c_{n-i} y^i``: ``p/p' = x r/(n r - y r')`` (no overflow).
+    A step that is not finite (zero derivative, overflow) is not taken.  Horner's rule on Python
+    floats: the points are few (the positive real roots), so this beats array arithmetic.
     """
     n = len(c) - 1
-    i = np.arange(n + 1)
-    for _ in range(steps):
-        big = x > 1.0
-        y = np.where(big, 1.0 / x, x)
-        cc = np.where(big[:, None], c[::-1][None, :], c[None, :])
-        pw = y[:, None] ** i
-        val = (cc * pw).sum(axis=1)
-        der = (cc[:, 1:] * i[1:] * pw[:, :-1]).sum(axis=1)
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            step = np.where(big, x * val / (n * val - y * der), val / der)
-        x = np.where(np.isfinite(step), x - step, x)
-    return x
+    lo = c.tolist()
+    hi = lo[::-1]
+    out = []
+    for xv in x.tolist():
+        for _ in range(steps):
+            big = xv > 1.0
+            y = 1.0 / xv if big else xv
+            val = der = 0.0
+            for ck in (hi if big else lo)[::-1]:
+                der = der * y + val
+                val = val * y + ck
+            den = (n * val - y * der) if big else der
+            if den == 0.0 or not math.isfinite(den):
+                continue
+            step = (xv * val / den) if big else val / den
+            if math.isfinite(step):
+                xv = xv - step
+        out.append(xv)
+    return np.array(out, dtype=float)
+
+
+def _companion_eigvals(c: Real) -> Cplx:
+    """Eigenvalues of the (upper Hessenberg) companion matrix of ``c`` (ascending), shape (n,).
+
+    LAPACK ``dgeev`` (balancing, Hessenberg QR: what :func:`numpy.linalg.eigvals` calls), called
+    directly to save the wrapper's overhead; non-finite input goes through numpy (which raises).
+    """
+    n = len(c) - 1
+    comp = np.zeros((n, n))
+    comp.ravel()[n::n + 1] = 1.0                         # ones on the subdiagonal
+    last = -c[:-1] / c[-1]
+    if not np.isfinite(last).all():
+        comp[:, -1] = last
+        return np.linalg.eigvals(comp)
+    comp[:, -1] = last
+    wr, wi, _, _, info = _dgeev(comp, compute_vl=0, compute_vr=0)
+    if info != 0:
+        return np.linalg.eigvals(comp)
+    return wr + 1j * wi
+
+
+def _backward_errors_fast(c: Real, z: Cplx) -> Real:
+    """:func:`synth.certify.roots.backward_errors` with two matrix products (the same quantity).
+
+    ``|p(z)| / sum |c_i| |z|^i``, evaluated in ``1/z`` (the reversed coefficients) where ``|z| > 1``.
+    """
+    big = np.abs(z) > 1.0
+    t = np.where(big, 1.0 / np.where(big, z, 1.0), z)
+    v = np.vander(t, len(c), increasing=True)
+    both = np.stack([c, c[::-1]], axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.abs(v @ both) / (np.abs(v) @ np.abs(both))
+    return np.where(big, ratio[:, 1], ratio[:, 0])
 
 
 def positive_roots(c: Real, tol: float = 1e-5) -> Real:
     """The real roots ``w > 0`` of ``sum c_i w^i`` (ascending), polished; shape (r,).
 
-    Roots at ``w = 0`` (low zero coefficients) are factored out first.  Eigenvalues of the
-    companion matrix, then Aberth–Ehrlich polishing of all roots when any backward error exceeds
-    ``1e-9``; roots within ``tol·|r|`` of the positive real axis are kept (a spurious candidate
-    only costs an evaluation) and get two Newton steps evaluated in ``1/w`` beyond ``w > 1`` (no overflow for
-    roots near θ = π, where ``w → ∞``).
+    Roots at ``w = 0`` (low zero coefficients) are factored out first.  Without a sign change
+    among the coefficients (Descartes' rule) there is no positive root, and, the coefficients
+    being of one sign, no root at all within ``|arg w| < π/n`` (every term of ``p(w)`` then lies
+    in one open half-plane), so none within ``tol`` of the positive axis either: the answer is
+    empty without an eigenvalue problem.  Otherwise: eigenvalues of the companion matrix, then
+    Aberth–Ehrlich polishing of all roots when any backward error exceeds ``1e-9``; roots within
+    ``tol·|r|`` of the positive real axis are kept (a spurious candidate only costs an evaluation)
+    and get two Newton steps evaluated in ``1/w`` beyond ``w > 1`` (no overflow for roots near
+    θ = π, where ``w → ∞``).
 
     Parameters
     ----------
@@ -322,17 +512,18 @@ def positive_roots(c: Real, tol: float = 1e-5) -> Real:
     if nz.size < 2:
         return np.empty(0)
     c = c[nz[0]: nz[-1] + 1]
-    c = c / np.max(np.abs(c))
+    c = c / np.abs(c).max()
+    if (c * c[0] >= 0.0).all():                          # no sign change (False for nan)
+        return np.empty(0)
     n = len(c) - 1
     if n == 1:
         r = np.array([-c[0] / c[1]], dtype=complex)
     else:
-        comp = np.zeros((n, n))
-        comp[1:, :-1] = np.eye(n - 1)
-        comp[:, -1] = -c[:-1] / c[-1]
-        r = np.linalg.eigvals(comp)
-    if np.any(_backward_errors(c, r) > 1e-9):
+        r = _companion_eigvals(c)
+    if (_backward_errors_fast(c, r) > 1e-9).any():
         r = _aberth(c, r)
     keep = (np.abs(r.imag) <= tol * np.abs(r)) & (r.real > 0)
+    if not keep.any():
+        return np.empty(0)
     x = _newton_steps(c, r.real[keep])
     return x[np.isfinite(x) & (x > 0)]
