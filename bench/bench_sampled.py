@@ -1,9 +1,11 @@
 """Sampled checker speed: the exact certificate of DESIGN §2b against a 10⁵-point dense θ grid.
 
-Baseline (same process, same designs): :func:`synth.certify.sampled.dense_theta_min` with
+Baselines (same process, same designs): :func:`synth.certify.sampled.dense_theta_min` with
 10⁵ log-spaced θ from 1e-6·π to π plus Brent refinement — a brute-force sample that proves
-nothing between its points.  Each design is timed best-of-3 (the machine is shared); the table
-gives the median and p90 of those per-design times.  Designs are drawn like the property test:
+nothing between its points — and the exact *continuous* certificate
+(:func:`synth.certify.checker.certify`) of the same gains on the same arms (no sampling), the
+figure the issue compares against.  Each design is timed best-of-3 (the machine is shared; the
+load average is printed); the table gives the median and p90 of those per-design times.  Designs are drawn like the property test:
 dampings 0.1-50 N·s/m, k 50-1e4 N/m (half near the no-feed-forward bound), w0 1-100 Hz,
 feed-forward up to 150 %, b_c 0-5 N·s/m, rates 250 Hz-10 kHz, delay 0-3 samples.
 
@@ -28,8 +30,8 @@ GOAL_MS = 1.0
 OUT = Path(__file__).resolve().parent / "out" / "bench_sampled.txt"
 
 
-def designs(n: int, seed: int = 7) -> list[tuple[DiscreteController, float, float]]:
-    """``n`` random sampled designs ``(ctrl, b_m, b_s)`` (fixed seed)."""
+def designs(n: int, seed: int = 7, masses: bool = False) -> list[tuple]:
+    """``n`` random sampled designs ``(ctrl, b_m, b_s)`` (fixed seed), ``+ (m_m, m_s)`` with ``masses``."""
     rng = np.random.default_rng(seed)
 
     def lu(lo: float, hi: float) -> float:
@@ -42,7 +44,8 @@ def designs(n: int, seed: int = 7) -> list[tuple[DiscreteController, float, floa
         g = SimpleNamespace(k=k, w0=2 * math.pi * lu(1, 100), m_m_ff=m_m * rng.uniform(0, 1.5) * lu(1e-3, 1),
                             m_s_ff=m_s * rng.uniform(0, 1.5) * lu(1e-3, 1), b_m_ff=b_m * rng.uniform(0, 1.5),
                             b_s_ff=b_s * rng.uniform(0, 1.5), b_c=rng.uniform(0, 5))
-        out.append((DiscreteController.build(g, rate, int(rng.integers(0, 4))), b_m, b_s))
+        ctrl = DiscreteController.build(g, rate, int(rng.integers(0, 4)))
+        out.append((ctrl, b_m, b_s, m_m, m_s) if masses else (ctrl, b_m, b_s))
     return out
 
 
@@ -55,13 +58,33 @@ def _best(f, repeats: int) -> float:
     return best
 
 
+def _continuous(design: tuple) -> object:
+    """The continuous two-port of a design's gains on its arms (no sampling, no delay)."""
+    from synth.model.twoport import Gains, Plant, TwoPort
+
+    c, b_m, b_s, m_m, m_s = design
+    g = Gains(k=c.k, w0=c.w0, m_m_ff=c.m_m_ff, b_m_ff=c.b_m_ff, m_s_ff=c.m_s_ff, b_s_ff=c.b_s_ff, b_c=c.b_c)
+    return TwoPort(Plant(m_m, b_m, m_s, b_s), g, 0.0)
+
+
 def main() -> str:
-    ds = designs(N_DESIGNS)
-    for c, bm, bs in ds[:10]:
+    import os
+    import warnings
+
+    from synth.certify.checker import certify
+
+    warnings.simplefilter("ignore", RuntimeWarning)
+    full = designs(N_DESIGNS, masses=True)
+    ds = [d[:3] for d in full]
+    tps = [_continuous(d) for d in full]
+    for (c, bm, bs), tp in zip(ds[:10], tps[:10]):
         certify_sampled(c, bm, bs)                     # warm-up (imports, caches of binomial rows)
-    t_exact, t_dense, agree, stable, banded = [], [], 0, 0, 0
-    for c, bm, bs in ds:
+        certify(tp)
+    load0 = os.getloadavg()[0]
+    t_exact, t_cont, t_dense, agree, stable, banded = [], [], [], 0, 0, 0
+    for (c, bm, bs), tp in zip(ds, tps):
         t_exact.append(_best(lambda: certify_sampled(c, bm, bs), 3))
+        t_cont.append(_best(lambda: certify(tp), 3))
         v = certify_sampled(c, bm, bs)
         t0 = time.perf_counter()
         mu, _, re = dense_theta_min(c, bm, bs, n=DENSE_POINTS)
@@ -70,16 +93,23 @@ def main() -> str:
         banded += abs(mu) < 1e-6 or abs(re) < 1e-6 * max(bm, bs)
         agree += v.absolutely_stable == ref
         stable += ref
-    e, d = np.array(t_exact) * 1e3, np.array(t_dense) * 1e3
+    load1 = os.getloadavg()[0]
+    e, k, d = np.array(t_exact) * 1e3, np.array(t_cont) * 1e3, np.array(t_dense) * 1e3
+    me = np.median(e)
     lines = [
         f"sampled certificate bench: {N_DESIGNS} random designs (delay 0-3 samples), best of 3 per design",
+        f"load average (1 min) {load0:.2f} at the start, {load1:.2f} at the end, on {os.cpu_count()} CPUs",
         "",
-        f"{'checker':<34}{'median ms':>11}{'p90 ms':>10}",
-        f"{'exact (certify_sampled)':<34}{np.median(e):>11.3f}{np.percentile(e, 90):>10.3f}",
-        f"{'dense 1e5 θ + Brent (reference)':<34}{np.median(d):>11.3f}{np.percentile(d, 90):>10.3f}",
+        f"{'checker':<38}{'median ms':>11}{'p90 ms':>10}{'median / exact':>16}",
+        f"{'exact sampled (certify_sampled)':<38}{me:>11.3f}{np.percentile(e, 90):>10.3f}{1.0:>16.2f}",
+        f"{'exact continuous (same gains, certify)':<38}{np.median(k):>11.3f}{np.percentile(k, 90):>10.3f}"
+        f"{np.median(k) / me:>16.2f}",
+        f"{'dense 1e5 θ + Brent (reference)':<38}{np.median(d):>11.3f}{np.percentile(d, 90):>10.3f}"
+        f"{np.median(d) / me:>16.1f}",
         "",
-        f"speed-up (median dense / median exact): {np.median(d) / np.median(e):.1f}x",
-        f"goal < {GOAL_MS:g} ms median: {'met' if np.median(e) < GOAL_MS else 'NOT met'}",
+        f"speed-up (median dense / median exact): {np.median(d) / me:.1f}x; "
+        f"exact sampled / exact continuous: {me / np.median(k):.2f}",
+        f"goal < {GOAL_MS:g} ms median: {'met' if me < GOAL_MS else 'NOT met'}",
         f"verdict agreement: {agree}/{N_DESIGNS} (reference stable: {stable}; inside the ±1e-6 band: {banded})",
     ]
     text = "\n".join(lines) + "\n"
