@@ -6,6 +6,10 @@ one.  Their coefficients span many orders of magnitude, so the roots are found w
 trimming of coefficients that cannot matter, companion-matrix roots polished by
 Aberth–Ehrlich iteration when their backward error is above round-off, Newton refinement,
 and removal of coefficients that are round-off alone (:func:`drop_noise`).
+
+The sampled certificate (docs/theory.md §2b) uses :func:`positive_roots`: the same companion
+roots, Aberth polishing and Newton steps, after an exit by Descartes' rule of signs when the
+coefficients have one sign (then no root lies near the positive axis at all).
 """
 
 from __future__ import annotations
@@ -15,8 +19,12 @@ import math
 import numpy as np
 import numpy.polynomial.polynomial as P
 from numpy.typing import NDArray
+from scipy.linalg.lapack import dgeev as _dgeev
 
-__all__ = ["positive_real_roots", "backward_errors", "newton_ratio", "aberth", "drop_noise"]
+__all__ = ["positive_real_roots", "positive_roots", "backward_errors", "newton_ratio", "aberth", "drop_noise"]
+
+Real = NDArray[np.float64]
+Cplx = NDArray[np.complex128]
 
 
 def positive_real_roots(c: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -167,3 +175,111 @@ def drop_noise(c: NDArray[np.float64], bound: NDArray[np.float64]) -> NDArray[np
     n = min(out.size, len(bound))
     out[:n][np.abs(out[:n]) <= 1e-12 * np.asarray(bound)[:n]] = 0.0
     return out
+
+
+# --- the sampled certificate's roots (in w = (t/t0)², ascending coefficients) -------------------
+
+
+def _newton_steps(c: Real, x: Real, steps: int = 2) -> Real:
+    """Newton steps on ``sum c_i x^i`` at real ``x > 0``, evaluated in ``1/x`` where ``x > 1``.
+
+    With ``y = 1/x`` and ``r(y) = sum c_{n-i} y^i``: ``p/p' = x r/(n r - y r')`` (no overflow).
+    A step that is not finite (zero derivative, overflow) is not taken.  Horner's rule on Python
+    floats: the points are few (the positive real roots), so this beats array arithmetic.
+    """
+    n = len(c) - 1
+    lo = c.tolist()
+    hi = lo[::-1]
+    out = []
+    for xv in x.tolist():
+        for _ in range(steps):
+            big = xv > 1.0
+            y = 1.0 / xv if big else xv
+            val = der = 0.0
+            for ck in (hi if big else lo)[::-1]:
+                der = der * y + val
+                val = val * y + ck
+            den = (n * val - y * der) if big else der
+            if den == 0.0 or not math.isfinite(den):
+                continue
+            step = (xv * val / den) if big else val / den
+            if math.isfinite(step):
+                xv = xv - step
+        out.append(xv)
+    return np.array(out, dtype=float)
+
+
+def _companion_eigvals(c: Real) -> Cplx:
+    """Eigenvalues of the (upper Hessenberg) companion matrix of ``c`` (ascending), shape (n,).
+
+    LAPACK ``dgeev`` (balancing, Hessenberg QR: what :func:`numpy.linalg.eigvals` calls), called
+    directly to save the wrapper's overhead; non-finite input goes through numpy (which raises).
+    """
+    n = len(c) - 1
+    comp = np.zeros((n, n))
+    comp.ravel()[n::n + 1] = 1.0                         # ones on the subdiagonal
+    last = -c[:-1] / c[-1]
+    if not np.isfinite(last).all():
+        comp[:, -1] = last
+        return np.linalg.eigvals(comp)
+    comp[:, -1] = last
+    wr, wi, _, _, info = _dgeev(comp, compute_vl=0, compute_vr=0)
+    if info != 0:
+        return np.linalg.eigvals(comp)
+    return wr + 1j * wi
+
+
+def _backward_errors_fast(c: Real, z: Cplx) -> Real:
+    """:func:`synth.certify.roots.backward_errors` with two matrix products (the same quantity).
+
+    ``|p(z)| / sum |c_i| |z|^i``, evaluated in ``1/z`` (the reversed coefficients) where ``|z| > 1``.
+    """
+    big = np.abs(z) > 1.0
+    t = np.where(big, 1.0 / np.where(big, z, 1.0), z)
+    v = np.vander(t, len(c), increasing=True)
+    both = np.stack([c, c[::-1]], axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.abs(v @ both) / (np.abs(v) @ np.abs(both))
+    return np.where(big, ratio[:, 1], ratio[:, 0])
+
+
+def positive_roots(c: Real, tol: float = 1e-5) -> Real:
+    """The real roots ``w > 0`` of ``sum c_i w^i`` (ascending), polished; shape (r,).
+
+    Roots at ``w = 0`` (low zero coefficients) are factored out first.  Without a sign change
+    among the coefficients (Descartes' rule) there is no positive root, and, the coefficients
+    being of one sign, no root at all within ``|arg w| < π/n`` (every term of ``p(w)`` then lies
+    in one open half-plane), so none within ``tol`` of the positive axis either: the answer is
+    empty without an eigenvalue problem.  Otherwise: eigenvalues of the companion matrix, then
+    Aberth–Ehrlich polishing of all roots when any backward error exceeds ``1e-9``; roots within
+    ``tol·|r|`` of the positive real axis are kept (a spurious candidate only costs an evaluation)
+    and get two Newton steps evaluated in ``1/w`` beyond ``w > 1`` (no overflow for roots near
+    θ = π, where ``w → ∞``).
+
+    Parameters
+    ----------
+    c : ndarray of float
+        Coefficients, ascending powers of ``w``.
+    tol : float
+        Relative distance from the real axis within which a root counts as real.
+    """
+    c = np.asarray(c, dtype=float)
+    nz = np.flatnonzero(c)
+    if nz.size < 2:
+        return np.empty(0)
+    c = c[nz[0]: nz[-1] + 1]
+    c = c / np.abs(c).max()
+    if (c * c[0] >= 0.0).all():                          # no sign change (False for nan)
+        return np.empty(0)
+    n = len(c) - 1
+    if n == 1:
+        r = np.array([-c[0] / c[1]], dtype=complex)
+    else:
+        r = _companion_eigvals(c)
+    if (_backward_errors_fast(c, r) > 1e-9).any():
+        r = aberth(c, r)
+    keep = (np.abs(r.imag) <= tol * np.abs(r)) & (r.real > 0)
+    if not keep.any():
+        return np.empty(0)
+    x = _newton_steps(c, r.real[keep])
+    return x[np.isfinite(x) & (x > 0)]

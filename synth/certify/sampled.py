@@ -68,7 +68,7 @@ def _k_entries(ctrl: DiscreteController, theta: Real) -> tuple[NDArray[np.comple
         return _horner(f.b, zinv) / _horner(f.a, zinv)
 
     v, a = at(ctrl.velocity), at(ctrl.acceleration)
-    d = v if ctrl.damper == ctrl.velocity else at(ctrl.damper)
+    d = v if ctrl.damper is ctrl.velocity or ctrl.damper == ctrl.velocity else at(ctrl.damper)
     base = ctrl.k + ctrl.b_c * d
     k11, k12 = base, base + ctrl.m_m_ff * a + ctrl.b_m_ff * v
     k21 = base + ctrl.m_s_ff * a + ctrl.b_s_ff * v
