@@ -269,8 +269,8 @@ def positive_roots(c: Real, tol: float = 1e-5) -> Real:
         return np.empty(0)
     c = c[nz[0]: nz[-1] + 1]
     c = c / np.abs(c).max()
-    if (c * c[0] >= 0.0).all():                          # no sign change (False for nan)
-        return np.empty(0)
+    if not ((c > 0.0).any() and (c < 0.0).any()) and np.isfinite(c).all():
+        return np.empty(0)                               # no sign change (signs compared, no products)
     n = len(c) - 1
     if n == 1:
         r = np.array([-c[0] / c[1]], dtype=complex)

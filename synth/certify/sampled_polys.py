@@ -228,6 +228,8 @@ def _quotient(g: list[float], a: list[float]) -> list[float] | None:
     """
     if g == _pconv(a, a):
         return a
+    if a[1] == 0.0 or not all(math.isfinite(x) for x in g + a):
+        return None
     q1 = g[2] / a[1]
     q0 = (g[1] - q1 * a[0]) / a[1]
     if abs(g[0] - q0 * a[0]) <= 1e-12 * max(abs(x) for x in g):
