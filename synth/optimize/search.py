@@ -271,20 +271,43 @@ def _finish(joint: Joint, data: DesignData, box: list[Plant], ctrl: Controller, 
 
 def _warm(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant], ctrl: Controller, start: Gains,
           omega: NDArray[np.float64], size: int, info: dict[str, Any]) -> tuple[Gains, float, Verdict] | None:
-    """One IPOPT solve from ``start`` and the exchange with the checker; the certified design
-    and its objective when it is no worse than the best feasible point of a coarse screen
-    (:data:`WARM_SCREEN` of the dense screen's budget), else None (the full search runs)."""
+    """The warm path: two IPOPT starts — ``start`` and the best feasible point of a coarse
+    screen (:data:`WARM_SCREEN` of the dense screen's budget) — refined on the same shared,
+    growing constraint sample as the full search (:func:`_multistart`) and sent to the same
+    exchange with the checker.  The certified design and its objective when it is no worse than
+    that screen's best point, else None (the full search runs).
+
+    The second start and the shared refinement are what make a warm answer the cold one: a
+    neighbour's design alone lands in the nearest ripple minimum of ``k``, and the exchange's
+    deeper interior offsets alone cost the last 0.1 % of the objective."""
     from synth.optimize.screen import screen
 
-    r = nlp.solve(data, free_values(data, vector_of(start)), padded(omega, size))
-    info["warm"] = {"status": r.return_status, "iterations": r.iterations}
-    if not r.status.has_solution:
+    scr = screen(data, omega, work=WARM_SCREEN)
+    predicted = float(scr.objective[scr.feasible].min()) if scr.feasible.any() else math.inf
+    nf = len(data.free)
+    starts = [candidate(data, (-1,) * nf, vector_of(start), math.nan, True, "warm")]
+    if scr.feasible.any():
+        ok = np.flatnonzero(scr.feasible)
+        i = int(ok[np.lexsort((ok, scr.objective[ok]))][0])
+        starts.append(candidate(data, tuple(int(k) for k in scr.index[i]), scr.gains[i], float(scr.objective[i]), True,
+                                "screen"))
+    solved, iterations, shared_rounds, omega = _multistart(data, nlp, starts, omega, size)
+    info["warm"] = {"statuses": [r.return_status for r in solved], "iterations": iterations,
+                    "shared_rounds": shared_rounds, "screen_objective": jsonable(predicted)}
+    scored = sorted(((objective(joint, gains_of(r.gains), box), i, r) for i, r in enumerate(solved)
+                     if r.status.has_solution), key=lambda x: (x[0], x[1]))
+    found: tuple[Gains, float, Verdict] | None = None
+    rounds_total = 0
+    for _, _, r in scored[:2]:
+        g, rounds, v, _ = _exchange(data, nlp, box, ctrl, gains_of(r.gains), omega, size, r)
+        rounds_total += rounds
+        if g is not None and v is not None:
+            found = (g, objective(joint, g, box), v)
+            break
+    info["warm"]["exchange_rounds"] = rounds_total
+    if found is None:
         return None
-    g, rounds, v, _ = _exchange(data, nlp, box, ctrl, gains_of(r.gains), omega, size, r)
-    info["warm"]["exchange_rounds"] = rounds
-    if g is None or v is None:
-        return None
-    j = objective(joint, g, box)
+    g, j, v = found
     j_start = objective(joint, start, box)
     if j_start < j:   # the start itself, when certified here (the exchange's interior offset costs a little)
         v_start = certify_design(box, start, ctrl)
@@ -292,15 +315,16 @@ def _warm(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant], ctr
         if v_start.absolutely_stable and noise_ok(data, start) and margin_ok and _in_bounds(data, start):
             g, j, v = start, j_start, v_start
             info["warm"]["kept_start"] = True
-    scr = screen(data, omega, work=WARM_SCREEN)
-    predicted = float(scr.objective[scr.feasible].min()) if scr.feasible.any() else math.inf
-    info["warm"].update(objective=jsonable(j), screen_objective=jsonable(predicted))
+    info["warm"]["objective"] = jsonable(j)
     if not j <= predicted * (1 + BEST_RTOL):
         return None
+    best_j = scored[0][0]
+    reaching = sum(1 for x in scored if x[0] <= best_j * (1 + BEST_RTOL) + 1e-12)
     info["warm_start"] = True
-    info["starts"], info["starts_reaching_best"], info["exchange_rounds"] = 1, 1, rounds
-    info["nlp"] = {"starts": 1, "starts_reaching_best": 1, "statuses": [r.return_status], "iterations": [r.iterations],
-                   "shared_rounds": 0, "objectives": [jsonable(j)]}
+    info["starts"], info["starts_reaching_best"], info["exchange_rounds"] = len(starts), reaching, rounds_total
+    info["nlp"] = {"starts": len(starts), "starts_reaching_best": reaching, "statuses": info["warm"]["statuses"],
+                   "iterations": iterations, "shared_rounds": shared_rounds,
+                   "objectives": [jsonable(x[0]) for x in scored]}
     return g, j, v
 
 
