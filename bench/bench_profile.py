@@ -12,12 +12,13 @@ For problems/davinci_psm.yaml and a continuous 4-gain problem (k, w0, m_s_ff, b_
 * a **warm** solve (compiled problems reused, as a sweep's worker does) and a **warm-started**
   one (``start=`` the cold design, as a sweep's neighbouring point gives it).
 
-Prints seconds per phase (median of ``REPEAT`` runs where a phase is repeatable); asserts
+Prints wall and CPU seconds per phase (median of ``REPEAT`` runs where a phase is repeatable); asserts
 nothing.  Run from the repository root: ``python bench/bench_profile.py``.
 """
 
 from __future__ import annotations
 
+import os
 import statistics
 import sys
 import tempfile
@@ -52,16 +53,24 @@ def _timed(fn: Any, *args: Any, **kw: Any) -> tuple[float, Any]:
     return time.perf_counter() - t0, out
 
 
+def _cpu(fn: Any, *args: Any, **kw: Any) -> tuple[float, float, Any]:
+    """(wall s, process CPU s, result): on a shared machine the CPU time is the steadier figure."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    out = fn(*args, **kw)
+    return time.perf_counter() - t0, time.process_time() - c0, out
+
+
 def _imports() -> dict[str, float]:
     out = {}
-    for mod in ("numpy", "scipy.linalg", "synth.spec.load", "synth.certify.joint", "casadi", "synth.optimize.search",
-                "synth.pipeline", "synth.sim.experiments", "synth.report"):
+    for mod in ("numpy", "scipy.linalg", "synth.spec.load", "synth.certify.joint", "scipy.signal", "casadi",
+                "synth.optimize.search", "synth.pipeline", "synth.sim.experiments", "matplotlib.figure", "synth.report"):
         out[mod] = _timed(__import__, mod)[0]
     return out
 
 
-def _row(label: str, seconds: float, note: str = "") -> None:
-    print(f"  {label:<34} {seconds:8.3f} s  {note}")
+def _row(label: str, seconds: float, note: str = "", cpu: float | None = None) -> None:
+    c = f"{cpu:8.3f} s cpu" if cpu is not None else " " * 14
+    print(f"  {label:<44} {seconds:8.3f} s {c}  {note}")
 
 
 def _profile(problem: Any, joint: Any, source: Path) -> None:
@@ -70,28 +79,37 @@ def _profile(problem: Any, joint: Any, source: Path) -> None:
     from synth.model.twoport import plants
     from synth.optimize.search import optimize_joint
     import synth.pipeline as pipeline
+    from synth.sim.experiments import verification_metrics
 
     box, ctl = plants(joint), joint.controller
     print(f"\n{problem.name}/{joint.name}: free {', '.join(joint.controller.free)}, "
           f"{'sampled %g Hz' % ctl.rate_hz if ctl.rate_hz else 'continuous'}, {len(box)} corner(s)")
     timings: dict[str, float] = {}
-    cold, out = _timed(optimize_joint, joint, cache={}, timings=timings)
-    print(f"cold solve (compiled in the call): {cold:.3f} s, J = {out.objective:.6f} ({out.status.value})")
+    cold, cold_cpu, out = _cpu(optimize_joint, joint, cache={}, timings=timings)
+    print(f"cold solve (compiled in the call): {cold:.3f} s, {cold_cpu:.3f} s cpu, J = {out.objective:.6f} "
+          f"({out.status.value})")
     for k in ("build", "screen", "nlp", "exchange", "report"):
         if k in timings:
             _row(f"optimizer: {k}", timings[k])
     g = out.gains
     if g is None:
         return
-    _row("certificate (certify_design)", _timed(certify_design, box, g, ctl)[0])
-    _row("baselines (2 designs certified)", _timed(pipeline._baselines, joint, box, g)[0])
-    t_rules, rules = _timed(rule_bounds, box, g.k, g.w0, ctl)
-    _row("rule bounds", t_rules)
-    _row("delay-model comparison", _timed(delay_model_comparison, box, ctl, g.k, g.w0, rules.__dict__["exact"])[0])
-    t_sim, result = _timed(pipeline.solve_joint, problem, joint, "optimize", True, cache={})
-    t_nosim = _timed(pipeline.solve_joint, problem, joint, "optimize", False, cache={})[0]
-    _row("simulation (solve_joint with - without)", t_sim - t_nosim)
-    _row("solve_joint, cold, no simulation", t_nosim)
+    w, c, _ = _cpu(certify_design, box, g, ctl)
+    _row("certificate (certify_design)", w, cpu=c)
+    w, c, _ = _cpu(pipeline._baselines, joint, box, g)
+    _row("baselines (2 designs certified)", w, cpu=c)
+    least = getattr(pipeline, "_least_damped", None)
+    for label, plist in (("whole box", box), ("least-damped corner, as solve_joint", least(box) if least else None)):
+        if plist is None:
+            continue
+        w, c, rules = _cpu(rule_bounds, plist, g.k, g.w0, ctl)
+        _row(f"rule bounds ({label})", w, cpu=c)
+        w, c, _ = _cpu(delay_model_comparison, plist, ctl, g.k, g.w0, rules.__dict__["exact"])
+        _row(f"delay-model comparison ({label})", w, cpu=c)
+    w, c, _ = _cpu(verification_metrics, problem, joint, g)
+    _row("simulation (verification_metrics)", w, cpu=c)
+    w, c, result = _cpu(pipeline.solve_joint, problem, joint, "optimize", False, cache={})
+    _row("solve_joint, cold, no simulation", w, cpu=c)
     with tempfile.TemporaryDirectory() as tmp:
         from synth.files import jsonable, write_json_atomic
         from synth.report import FORMATS, write_report
@@ -101,18 +119,19 @@ def _profile(problem: Any, joint: Any, source: Path) -> None:
         data = DesignResult(problem.name, "optimize", (result,)).to_json()
         data["problem_file"] = data["problem_file_resolved"] = str(source)
         write_json_atomic(path, jsonable(data))
-        t0 = time.perf_counter()
         for fmt in FORMATS:
-            write_report(path, fmt, Path(tmp) / f"report.{fmt}")
-        _row("report (html, md, json)", time.perf_counter() - t0)
+            w, c, _ = _cpu(write_report, path, fmt, Path(tmp) / f"report.{fmt}")
+            _row(f"report.{fmt}" + (" (content + figures)" if fmt == FORMATS[0] else " (cached)"), w, cpu=c)
     cache: dict = {}
     optimize_joint(joint, cache=cache)
-    warm = [_timed(optimize_joint, joint, cache=cache)[0] for _ in range(REPEAT)]
-    _row("warm solve (compiled problems reused)", statistics.median(warm), f"median of {REPEAT}")
-    ws = [_timed(optimize_joint, joint, cache=cache, start=g) for _ in range(REPEAT)]
-    o = ws[-1][1]
-    _row("warm-started solve (start = cold design)", statistics.median(t for t, _ in ws),
-         f"median of {REPEAT}; warm_start={o.info.get('warm_start')}, J = {o.objective:.6f}")
+    warm = [_cpu(optimize_joint, joint, cache=cache) for _ in range(REPEAT)]
+    _row("warm solve (compiled problems reused)", statistics.median(x[0] for x in warm), f"median of {REPEAT}",
+         cpu=statistics.median(x[1] for x in warm))
+    ws = [_cpu(optimize_joint, joint, cache=cache, start=g) for _ in range(REPEAT)]
+    o = ws[-1][2]
+    _row("warm-started solve (start = cold design)", statistics.median(x[0] for x in ws),
+         f"median of {REPEAT}; warm_start={o.info.get('warm_start')}, J = {o.objective:.6f}",
+         cpu=statistics.median(x[1] for x in ws))
 
 
 def main() -> None:
@@ -132,7 +151,8 @@ def main() -> None:
             problem = load_problem(source)
             for joint in problem.joints or []:
                 _profile(problem, joint, source)
-    print(f"\nbench total {time.perf_counter() - t_all:.1f} s")
+    print(f"\nbench total {time.perf_counter() - t_all:.1f} s, {time.process_time():.1f} s cpu; load average "
+          f"{os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
 
 
 if __name__ == "__main__":

@@ -288,5 +288,6 @@ def sweep_table(df: "pd.DataFrame", info: dict[str, Any]) -> None:
         con.print(f"{info['computed']} points solved on {info['where']} in {info['elapsed_s']:.1f} s"
                   + (f" ({rate:.2f} points/s)" if rate else "")
                   + (f", {percent(info['warm_share']):.0f} % of rows by warm start" if info.get("warm_share") else "")
+                  + (f", {info['point_time_s']['median']:.2f} s per point (median)" if (info.get("point_time_s") or {}).get("median") else "")
                   + (f", {info['reused']} kept from before" if info["reused"] else ""))
     con.print(f"wrote {info['parquet']}" + "".join(f"\n      {p}" for p in info["figures"]))

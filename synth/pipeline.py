@@ -270,8 +270,9 @@ def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = Tr
             status = Status.NOT_VERIFIED
     ref = gains if gains is not None else joint_gains(joint, start=True)    # baselines share its k, w0, b_c
     baselines = _baselines(joint, corner_plants, ref)
-    rules = rule_bounds(corner_plants, ref.k, ref.w0, ctl).__dict__
-    comparison = delay_model_comparison(corner_plants, ctl, ref.k, ref.w0, rules["exact"])
+    least = _least_damped(corner_plants)    # the same numbers as the whole box, at 1/16 of the bisection cost
+    rules = rule_bounds(least, ref.k, ref.w0, ctl).__dict__
+    comparison = delay_model_comparison(least, ctl, ref.k, ref.w0, rules["exact"])
     verified = verdict is not None and verdict.absolutely_stable and gains is not None
     sim = None
     if verified and simulate:
@@ -308,6 +309,20 @@ def paper_rules_design(corner_plants: list[Plant], ref: Gains) -> Gains:
     """
     worst = min(corner_plants, key=lambda p: p.b_m * p.b_s)
     return Gains(k=ref.k, w0=ref.w0, m_s_ff=paper_rule(worst, ref.k, ref.w0), b_c=ref.b_c)
+
+
+def _least_damped(corner_plants: list[Plant]) -> list[Plant]:
+    """The one plant that decides the rule limits and both boundary bisections for the whole box.
+
+    Absolute stability depends on the arms only through their dampings — the mass term of
+    ``z11``/``z22`` is imaginary (docs/theory.md §1) and drops out of the sampled criterion
+    (§2b) — and every condition only gets easier as ``b_m`` or ``b_s`` grows, so the box is
+    certified exactly when its least-damped corner is.  The masses kept are the ones the rule
+    limits read (heaviest master, lightest slave), so :func:`rule_bounds` and
+    :func:`delay_model_comparison` give the box's numbers from one certificate per step.
+    """
+    return [Plant(max(p.m_m for p in corner_plants), min(p.b_m for p in corner_plants),
+                  min(p.m_s for p in corner_plants), min(p.b_s for p in corner_plants))]
 
 
 def _baselines(joint: Joint, corner_plants: list[Plant], ref: Gains) -> tuple[Baseline, ...]:

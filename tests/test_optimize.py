@@ -433,7 +433,7 @@ def test_optimize_alone_on_m_s_ff_lands_on_the_sampled_boundary() -> None:
 
 
 # --------------------------------------------------------------------------------------------
-# warm start: one NLP solve from given gains, certified, never worse than the cold search
+# warm start: NLP from given gains (and the coarse screen's best), certified, never worse than the cold search
 
 
 @pytest.mark.parametrize("override,start", [
@@ -450,7 +450,7 @@ def test_warm_started_solve_equals_the_cold_one_or_is_better_and_certified(overr
     assert certify_design(plants(j), out.gains, j.controller).absolutely_stable
     assert out.objective <= cold.objective * (1 + 1e-6)
     if out.info["warm_start"]:
-        assert out.info["starts"] == 1 and "warm" in out.info["timings_s"]
+        assert out.info["starts"] in (1, 2) and "warm" in out.info["timings_s"]   # the start (+ the coarse screen's best)
     else:
         assert out.objective == pytest.approx(cold.objective, rel=1e-6)
     if start is None and override is None:

@@ -50,7 +50,11 @@ from synth.spec.problem import GAIN_NAMES
 from synth.optimize.constraints import noise_nodes
 from synth.optimize.data import SAFETY, DesignData, normaliser
 
-__all__ = ["map_status", "NlpResult", "NlpProblem"]
+__all__ = ["EXPAND_CORNERS", "map_status", "NlpResult", "NlpProblem"]
+
+EXPAND_CORNERS = 2
+"""Up to this many robot corners the NLP is expanded to one SX graph; above, each corner's
+objective (and its Hessian) is one SX function mapped over the corners in an MX graph."""
 
 _STATUS = {
     # a solution
@@ -178,8 +182,8 @@ class NlpProblem:
             g[n] = lo * ca.exp(y[i] * ca.log(hi / lo)) if self.log_flags[i] else lo + (hi - lo) * y[i]
         tau, mu = syms["tau"], syms["margin"]
 
-        def zs(w: Any, corner: int, which: str = "corners") -> tuple[tuple[Any, Any], ...]:
-            m_m, b_m, m_s, b_s = (syms[which][4 * corner + i] for i in range(4))
+        def zs(w: Any, plant: tuple[Any, Any, Any, Any]) -> tuple[tuple[Any, Any], ...]:
+            m_m, b_m, m_s, b_s = plant
             u = w / g["w0"]
             den = 1 + u * u
             f1 = (1 / den, -u / den)
@@ -221,100 +225,145 @@ class NlpProblem:
             z21 = _mul(di, _add(k_diag, _scale(g["m_s_ff"], acc), _scale(g["b_s_ff"], v)))
             return z11, z12, z21, z22
 
-        # objective, per corner
-        band = syms["band"]
-        epi_cons: list[Any] = []
-        per_corner = []
+        # The objective of ONE corner is an SX function of (y, par, corner) that is mapped over the
+        # corners in an MX graph: CasADi differentiates the single-corner function once (its
+        # Hessian is built for one corner, not for all of them inlined), which is most of the
+        # build time of a robust problem (16 corners) — the solutions are those of the inlined form.
         worst_metric = data.metric == "worst_case"
-        eps = ca.SX.sym("eps", (nc if worst_metric else 0) + (1 if nc > 1 and data.robust == "worst" else 0))
-        for c in range(nc):
-            z11, z12, z21, z22 = zs(band, c)
-            total = 0
-            for e in range(ne):
-                m_e, b_e, k_e = (syms["env"][3 * e + i] for i in range(3))
-                ze = (b_e + 0 * band, m_e * band - k_e / band)
-                zt = _add(z11, _scale(-1.0, _div(_mul(z12, z21), _add(z22, ze))))
-                r = _div(zt, ze)
-                w_e = syms["weight"][e]
-                mag2 = r[0] * r[0] + r[1] * r[1]
-                if data.metric in ("log", "worst_case"):
-                    err = (0.5 * ca.log(mag2)) ** 2 + ca.atan2(r[1], r[0]) ** 2
-                elif data.metric == "magnitude_db":
-                    err = (10.0 / math.log(10.0) * ca.log(mag2)) ** 2
-                else:
-                    err = (r[0] - 1) ** 2 + r[1] ** 2
-                if worst_metric:
-                    epi_cons.append(eps[c] ** 2 - w_e ** 2 * err)
-                else:
-                    total = total + w_e * ca.sum1(err) / (nb * ne)
-            per_corner.append(eps[c] if worst_metric else total)
-        n_epi = nc if worst_metric else 0
-        if nc > 1 and data.robust == "worst":
-            t_all = eps[n_epi]
-            epi_cons += [t_all - j for j in per_corner]
-            goal = t_all
-        else:
-            goal = sum(per_corner) / nc
-        # stability constraints at the sample frequencies
+        cc = ca.SX.sym("corner", 4)
+        plant = (cc[0], cc[1], cc[2], cc[3])
+        total, werr, worst_start = self._corner_terms(ca, data, zs(syms["band"], plant), syms)
+        f_corner = ca.Function("corner_objective", [y, par, cc], [total, werr])
+        f_start = ca.Function("corner_start", [y, par, cc], [worst_start, total])
+        # stability constraints at the sample frequencies (and the noise limit): one SX function
         w = syms["omega"]
         stab = []
         for c in range(ns):
             b_m, b_s = syms["stab"][4 * c + 1], syms["stab"][4 * c + 3]
-            z11, z12, z21, z22 = zs_sampled(w, c) if self.sampled else zs(w, c, "stab")
+            stab_plant = tuple(syms["stab"][4 * c + i] for i in range(4))
+            z11, z12, z21, z22 = zs_sampled(w, c) if self.sampled else zs(w, stab_plant)
             a = 2 * z11[0] * z22[0]
             p = _mul(z12, z21)
             q = a * a - 2 * a * p[0] - p[1] * p[1] - mu * a * a
             r11, r22 = (z11[0], z22[0]) if self.delayed else (z11[0][0], z22[0][0])
             stab += [r11 / ca.fmax(b_m, 1e-9) - mu, r22 / ca.fmax(b_s, 1e-9) - mu, q / syms["norm"]]
-        cons = [ca.vertcat(*stab)]
         n_stab = ns * ((3 if self.delayed else 1) * n_omega + (0 if self.delayed else 2))
         n_noise = 0
+        rest = [ca.vertcat(*stab)]
         if data.noise is not None:
-            cons.append(self._noise(ca, g, syms["noise"]))
+            rest.append(self._noise(ca, g, syms["noise"]))
             n_noise = 2
-        cons.append(ca.vertcat(*epi_cons) if epi_cons else ca.SX(0, 1))
-        gvec = ca.vertcat(*cons)
+        f_rest = ca.Function("stability", [y, par], [ca.vertcat(*rest)])
+
+        # the NLP, in MX over the mapped corner function
+        n_epi_vars = (nc if worst_metric else 0) + (1 if nc > 1 and data.robust == "worst" else 0)
+        ym, eps = ca.MX.sym("y", nf), ca.MX.sym("eps", n_epi_vars)
+        pm = ca.MX.sym("p", int(par.numel()))
+        off = sum(sizes[k] for k in self._order[: self._order.index("corners")])
+        corners_m = ca.reshape(pm[off: off + 4 * nc], 4, nc)
+        totals, werrs = f_corner.map(nc)(ym, pm, corners_m)          # (1, nc), (ne·nb, nc)
+        epi_cons: list[Any] = []
+        if worst_metric:
+            epi_cons.append(ca.vec(ca.repmat(ca.transpose(eps[:nc]) ** 2, ne * nb, 1) - werrs))
+            per_corner = eps[:nc]
+        else:
+            per_corner = ca.transpose(totals)
+        if nc > 1 and data.robust == "worst":
+            t_all = eps[n_epi_vars - 1]
+            epi_cons.append(t_all - per_corner)
+            goal = t_all
+        else:
+            goal = ca.sum1(per_corner) / nc
+        gvec = ca.vertcat(f_rest(ym, pm), *epi_cons)
         self._n = {"stab": n_stab, "noise": n_noise, "epi": int(gvec.numel()) - n_stab - n_noise}
-        xvar = ca.vertcat(y, eps)
+        xvar = ca.vertcat(ym, eps)
         self.n_free, self.n_eps = nf, int(eps.numel())
         opts = {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes", "max_iter": 300, "tol": 1e-9,
                                                 "acceptable_tol": 1e-6, "acceptable_iter": 5, "mu_init": 1e-4,
                                                 **(ipopt or {})}}
-        self.solver = ca.nlpsol("synth_design", "ipopt", {"x": xvar, "p": par, "f": goal, "g": gvec}, opts)
-        self.corner_fn = ca.Function("corner_values", [y, par], [ca.vertcat(*self._epi_start(ca, data, zs, syms))]) \
-            if self.n_eps else None
+        if nc > EXPAND_CORNERS:
+            opts["hess_lag"] = self._hess_lag(ca, data, y, par, cc, total, werr, f_rest, xvar, pm, corners_m,
+                                              n_stab + n_noise, int(gvec.numel()))
+        else:   # few corners: the expanded (SX) form evaluates fastest and builds as fast
+            opts["expand"] = True
+        self.solver = ca.nlpsol("synth_design", "ipopt", {"x": xvar, "p": pm, "f": goal, "g": gvec}, opts)
+        if self.n_eps:
+            worst_c, mean_c = f_start.map(nc)(ym, pm, corners_m)
+            self.corner_fn = ca.Function("corner_values", [ym, pm],
+                                         [ca.vertcat(ca.transpose(worst_c), ca.transpose(mean_c))])
+        else:
+            self.corner_fn = None
 
     # ----------------------------------------------------------------------------------------
 
     @staticmethod
-    def _epi_start(ca: Any, data: DesignData, zs: Any, syms: dict[str, Any]) -> list[Any]:
-        """Expressions for a feasible start of the epigraph variables: per-corner worst weighted
-        ``|ln r|`` (worst_case) and per-corner mean metric."""
+    def _hess_lag(ca: Any, data: DesignData, y: Any, par: Any, cc: Any, total: Any, werr: Any, f_rest: Any,
+                  xvar: Any, pm: Any, corners_m: Any, n_rest: int, n_g: int) -> Any:
+        """IPOPT's Hessian of the Lagrangian, assembled from single-corner SX Hessians.
+
+        ``σ f + λᵀ g`` has second derivatives only through each corner's objective terms (the
+        mean ``total_c``, or the ``w_e² err`` rows of ``worst_case``), the stability rows and the
+        epigraph squares ``eps_c²``; the per-corner Hessian ``∇²_y (α_c total_c + β_cᵀ werr_c)``
+        is built symbolically once and mapped (summed) over the corners, which evaluates as fast
+        as the inlined SX form and builds in a fraction of its time.
+        """
+        nf, nc = int(y.numel()), int(corners_m.size2())
+        worst_metric = data.metric == "worst_case"
+        robust_worst = nc > 1 and data.robust == "worst"
+        nw = int(werr.numel()) if worst_metric else 0
+        alpha, beta = ca.SX.sym("alpha"), ca.SX.sym("beta", nw)
+        lag_c = alpha * total + (ca.dot(beta, werr) if worst_metric else 0)
+        h_c = ca.Function("corner_hessian", [y, par, cc, alpha, beta], [ca.hessian(lag_c, y)[0]])
+        x, lam_f, lam_g = ca.MX.sym("x", xvar.numel()), ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n_g)
+        ym = x[:nf]
+        epi = lam_g[n_rest:]
+        if worst_metric:
+            alphas = ca.MX.zeros(1, nc)
+            betas = -ca.reshape(epi[: nw * nc], nw, nc)
+        elif robust_worst:
+            alphas, betas = -ca.transpose(epi[:nc]), ca.MX.zeros(0, nc)
+        else:
+            alphas, betas = ca.repmat(lam_f / nc, 1, nc), ca.MX.zeros(0, nc)
+        mapped = h_c.map("corner_hessians", "serial", nc, [0, 1], [0])    # y, par shared; the Hessians summed
+        h_r = ca.hessian(ca.dot(lam_g[:n_rest], f_rest(ym, pm)), x)[0][:nf, :nf]    # CasADi's own AD of one SX function
+        h_yy = mapped(ym, pm, corners_m, alphas, betas) + h_r
+        n_eps = int(xvar.numel()) - nf
+        diag = ca.MX.zeros(n_eps, 1)
+        if worst_metric:   # rows eps_c² - w_e² err_c: 2 Σ λ per corner
+            diag[:nc] = 2 * ca.transpose(ca.sum1(ca.reshape(epi[: nw * nc], nw, nc)))
+        hess = ca.diagcat(h_yy, ca.diag(diag)) if n_eps else h_yy
+        hess = ca.triu(ca.densify(hess))
+        return ca.Function("nlp_hess_l", [x, pm, lam_f, lam_g], [hess], ["x", "p", "lam_f", "lam_g"],
+                           ["triu_hess_gamma_x_x"])
+
+    @staticmethod
+    def _corner_terms(ca: Any, data: DesignData, z: tuple[tuple[Any, Any], ...], syms: dict[str, Any]) -> tuple[Any, Any, Any]:
+        """One corner's objective terms from its ``(z11, z12, z21, z22)`` on the band: the mean
+        weighted metric, the vector ``w_e² err`` (``ne·nb``; the epigraph rows of ``worst_case``)
+        and, for a feasible start of the epigraph variables, the worst weighted ``|ln r|``."""
         band = syms["band"]
-        out_worst, out_mean = [], []
         nb, ne = len(data.band), len(data.env)
-        for c in range(len(data.corners)):
-            z11, z12, z21, z22 = zs(band, c)
-            worst, total = 0, 0
-            for e in range(ne):
-                m_e, b_e, k_e = (syms["env"][3 * e + i] for i in range(3))
-                ze = (b_e + 0 * band, m_e * band - k_e / band)
-                zt = _add(z11, _scale(-1.0, _div(_mul(z12, z21), _add(z22, ze))))
-                r = _div(zt, ze)
-                mag2 = r[0] * r[0] + r[1] * r[1]
-                w_e = syms["weight"][e]
-                lerr = (0.5 * ca.log(mag2)) ** 2 + ca.atan2(r[1], r[0]) ** 2
-                if data.metric == "magnitude_db":
-                    err = (10.0 / math.log(10.0) * ca.log(mag2)) ** 2
-                elif data.metric == "relative":
-                    err = (r[0] - 1) ** 2 + r[1] ** 2
-                else:
-                    err = lerr
-                worst = ca.fmax(worst, ca.mmax(w_e * ca.sqrt(lerr)))
-                total = total + w_e * ca.sum1(err) / (nb * ne)
-            out_worst.append(worst)
-            out_mean.append(total)
-        return out_worst + out_mean
+        z11, z12, z21, z22 = z
+        total, worst = 0, 0
+        werr = []
+        for e in range(ne):
+            m_e, b_e, k_e = (syms["env"][3 * e + i] for i in range(3))
+            ze = (b_e + 0 * band, m_e * band - k_e / band)
+            zt = _add(z11, _scale(-1.0, _div(_mul(z12, z21), _add(z22, ze))))
+            r = _div(zt, ze)
+            w_e = syms["weight"][e]
+            mag2 = r[0] * r[0] + r[1] * r[1]
+            lerr = (0.5 * ca.log(mag2)) ** 2 + ca.atan2(r[1], r[0]) ** 2
+            if data.metric in ("log", "worst_case"):
+                err = lerr
+            elif data.metric == "magnitude_db":
+                err = (10.0 / math.log(10.0) * ca.log(mag2)) ** 2
+            else:
+                err = (r[0] - 1) ** 2 + r[1] ** 2
+            werr.append(w_e ** 2 * err)
+            total = total + w_e * ca.sum1(err) / (nb * ne)
+            worst = ca.fmax(worst, ca.mmax(w_e * ca.sqrt(lerr)))
+        return total, ca.vertcat(*werr), worst
 
     @staticmethod
     def _noise(ca: Any, g: dict[str, Any], noise: Any) -> Any:

@@ -71,9 +71,11 @@ class _Local:
         import multiprocessing as mp
         from concurrent.futures import ProcessPoolExecutor
 
-        preload = ["synth.sweep", "synth.pipeline", "synth.optimize"]
-        if method == "optimize":  # modelling layers the optimizer imports on first use (~1 s each worker)
-            preload += ["cvxpy", "casadi", "synth.optimize.convex", "synth.optimize.nlp"]
+        # imported once in the forkserver, inherited by every worker: the certificate's controller
+        # (scipy.signal, ~0.5 s), and for the optimizer CasADi and its modules (~1 s each worker)
+        preload = ["synth.sweep", "synth.pipeline", "synth.optimize", "synth.model.controller", "scipy.signal"]
+        if method == "optimize":
+            preload += ["casadi", "synth.optimize.search", "synth.optimize.nlp", "synth.optimize.screen"]
         try:
             ctx = mp.get_context("forkserver")
             ctx.set_forkserver_preload(preload)  # only the first pool of a process starts the server

@@ -72,3 +72,27 @@ class SweepOutcome:
             return math.nan
         mine = df[df["run_id"] == self.run_id]
         return float(mine["warm_start"].astype(bool).mean()) if len(mine) else math.nan
+
+    @property
+    def point_times(self) -> dict[str, float | int]:
+        """Wall seconds per point of this run on its worker (column ``time_s``): ``median`` and
+        ``max`` over all points, and the median over the points answered warm (every row by a
+        warm start) and cold, with their counts; empty when it computed none."""
+        df = self.frame
+        if not len(df) or "run_id" not in df or "time_s" not in df:
+            return {}
+        mine = df[df["run_id"] == self.run_id]
+        if not len(mine):
+            return {}
+        warm = mine["warm_start"].astype(bool) if "warm_start" in mine else mine["time_s"] != mine["time_s"]
+        per = mine.assign(_warm=warm).groupby("point_key").agg(t=("time_s", "max"), warm=("_warm", "all"))
+        per = per[per["t"].notna()]
+        if not len(per):
+            return {}
+        out: dict[str, float | int] = {"median": float(per["t"].median()), "max": float(per["t"].max()),
+                                       "warm_points": int(per["warm"].sum()), "cold_points": int((~per["warm"]).sum())}
+        if per["warm"].any():
+            out["warm_median"] = float(per.loc[per["warm"], "t"].median())
+        if (~per["warm"]).any():
+            out["cold_median"] = float(per.loc[~per["warm"], "t"].median())
+        return out

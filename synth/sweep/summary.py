@@ -27,8 +27,9 @@ def summary(outcome: SweepOutcome) -> dict[str, Any]:
     -------
     dict
         ``sweep, base, method, points, rows, complete, computed, reused, dropped_stale_rows,
-        by_status, joints, elapsed_s, points_per_s, warm_share, where, interrupted, parquet, figures``
-        (``warm_share``: the share of this run's rows answered by a warm start);
+        by_status, joints, elapsed_s, points_per_s, warm_share, point_time_s, where, interrupted, parquet, figures``
+        (``warm_share``: the share of this run's rows answered by a warm start; ``point_time_s``: the
+        per-point wall time on the worker, :attr:`~synth.sweep.outcome.SweepOutcome.point_times`);
         JSON-ready (non-finite values are None).
     """
     df = outcome.frame
@@ -51,6 +52,7 @@ def summary(outcome: SweepOutcome) -> dict[str, Any]:
             "complete": int(df["point_key"].nunique()) == len(outcome.sweep.points) if len(df) else False,
             "computed": outcome.computed, "reused": outcome.reused, "dropped_stale_rows": outcome.dropped,
             "by_status": by_status, "joints": joints, "elapsed_s": round(outcome.elapsed_s, 3),
-            "points_per_s": jsonable(outcome.points_per_s), "warm_share": jsonable(outcome.warm_share), "where": outcome.where,
+            "points_per_s": jsonable(outcome.points_per_s), "warm_share": jsonable(outcome.warm_share),
+            "point_time_s": jsonable(outcome.point_times), "where": outcome.where,
             "interrupted": outcome.interrupted, "parquet": str(outcome.parquet),
             "figures": [str(p) for p in outcome.figures]}
