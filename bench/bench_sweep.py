@@ -1,5 +1,6 @@
 """Sweep throughput: points/s with 1 local worker on the shipped sweep, and 2 workers against 1
-on a 12-point grid, start-up included, with the share of rows answered by warm starts.
+on a 12-point grid, start-up included, with the share of rows answered by warm starts and the per-point
+time on the worker (median, warm and cold).
 
 Baseline (same process, same points): :func:`synth.sweep.solve_point` called in a loop with one
 warm cache and no warm starts — cold solves with nothing around them.  Goals: ≥ 5 points/s per
@@ -58,6 +59,11 @@ def main() -> None:
     print(f"1 worker, shipped sweep: {n / wall:.2f} points/s incl. start-up (goal >= 5), warm share {share:.2f}, "
           f"{int(df['status'].isin(['optimal', 'optimal_inaccurate']).sum())}/{len(df)} rows verified; "
           f"ratio to the in-process baseline {n / wall / (n / base):.2f}x")
+    pt = out.point_times
+    if pt:
+        print(f"  per point on the worker: median {pt['median']:.3f} s, max {pt['max']:.3f} s; warm "
+              f"{pt.get('warm_median', float('nan')):.3f} s ({pt['warm_points']} points), cold "
+              f"{pt.get('cold_median', float('nan')):.3f} s ({pt['cold_points']} points)")
 
     grid = replace(sweep, points=sweep.points[:12])
     w1, s1, _ = _run(grid, 1)

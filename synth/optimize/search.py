@@ -32,9 +32,11 @@ damped environment's resonance crosses the discrete band points — so the searc
    and margin hold).  If no NLP solution is certified, the best certified screen point is
    returned as ``OPTIMAL_INACCURATE``.
 
-With a warm ``start`` (a sweep's neighbouring design) only one IPOPT solve from it and the
-exchange run; the answer is kept when certified and no worse than the best feasible point of a
-coarse screen, otherwise the full search above runs.
+With a warm ``start`` (a sweep's neighbouring design) two IPOPT starts — it and the best point
+of a coarse screen — go through the same shared-sample refinement and exchange as step 2–3;
+the answer is kept when certified and no worse than that screen's best point, otherwise the
+full search above runs.  (A neighbour's design alone, exchanged directly, landed 0.09 % above
+the cold answer on the shipped damping sweep: the refinement is what makes them equal.)
 
 The required margin ``μ`` (``constraints.margin``) is enforced on the sample and checked on a
 refined dense grid; the checker certifies ``μ = 0``.
@@ -146,9 +148,10 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None, start: Gai
     cache : dict, optional
         Compiled CasADi problems, keyed by structure; a module-level cache by default.
     start : Gains, optional
-        A warm start (e.g. the design of a neighbouring sweep point): one IPOPT solve from it
-        and the exchange with the checker; accepted when certified and no worse than a coarse
-        screen predicts (``info["warm_start"] = True``), else the full search runs.
+        A warm start (e.g. the design of a neighbouring sweep point): IPOPT from it and from
+        the best coarse-screen point, refined and exchanged with the checker as in the full
+        search; accepted when certified and no worse than that screen predicts
+        (``info["warm_start"] = True``), else the full search runs.
     timings : dict, optional
         Filled with the seconds of each phase (``build``, ``screen``, ``nlp``, ``exchange``,
         ``report``, ``total``; ``warm`` for a warm start), the same numbers as
@@ -456,7 +459,11 @@ def _binding_corner(box: list[Plant], g: Gains, ctrl: Controller) -> dict[str, f
     """The corner whose η comes closest to 1 away from DC (where every design has η → 1), by
     the checker run on each corner: ``{m_m, b_m, m_s, b_s, min_eta, frequency_rad_s}``."""
     best: tuple[float, Plant, Verdict] | None = None
+    seen: set[tuple[float, float]] = set()
     for p in box:
+        if (p.b_m, p.b_s) in seen:   # the arm masses do not enter η (docs/theory.md §1, §2b): the same verdict
+            continue
+        seen.add((p.b_m, p.b_s))
         v = certify_design([p], g, ctrl)
         score = v.min_eta if v.worst_frequency_rad_s > 0 and math.isfinite(v.min_eta) else math.inf
         if best is None or score < best[0]:

@@ -46,7 +46,7 @@ def worker_cache() -> dict[str, Any]:
 def warm_start_supported() -> bool:
     """True when :func:`synth.pipeline.solve_joint` takes a warm start (``start=Gains``).
 
-    The warm path itself — one NLP start from the given gains, certified by the independent
+    The warm path itself — NLP from the given gains and the best coarse-screen point, certified by the independent
     checker in the optimizer's exchange loop, else the full search — belongs to the optimizer;
     its answer says it was used with ``solver["warm_start"] = True``.
 
