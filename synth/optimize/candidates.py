@@ -9,17 +9,22 @@ picks the IPOPT starts.  Gains travel between the backends as vectors of shape (
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from synth.model.twoport import Gains
+from synth.certify.joint import certify_design
+from synth.certify.verdict import Verdict
+from synth.files import jsonable
+from synth.model.twoport import Gains, Plant
 from synth.optimize.constraints import terms
 from synth.optimize.data import DesignData, constraint_points
-from synth.spec.problem import GAIN_NAMES
+from synth.spec.problem import GAIN_NAMES, Controller
 
-__all__ = ["Candidate", "candidate", "gains_of", "vector_of", "free_values", "noise_ok", "sampled_ok", "quietest"]
+__all__ = ["Candidate", "candidate", "gains_of", "vector_of", "free_values", "noise_ok", "sampled_ok", "quietest",
+           "in_bounds", "binding_corner"]
 
 
 @dataclass(frozen=True)
@@ -181,3 +186,54 @@ def quietest(data: DesignData) -> NDArray[np.float64]:
         lo, hi = data.lo[i], data.hi[i]
         g[GAIN_NAMES.index(name)] = lo if name in ("k", "w0") else min(max(0.0, lo), hi)
     return g
+
+
+def in_bounds(data: DesignData, g: Gains) -> bool:
+    """Every free gain of ``g`` within its bounds and every other at its stated value.
+
+    Parameters
+    ----------
+    data : DesignData
+    g : Gains
+
+    Returns
+    -------
+    bool
+    """
+    v = vector_of(g)
+    free = free_values(data, v)
+    fixed_ok = np.array_equal(data.gains_vector(free), v)
+    return fixed_ok and bool(np.all(free >= data.lo) and np.all(free <= data.hi))
+
+
+def binding_corner(box: list[Plant], g: Gains, ctrl: Controller) -> dict[str, float | None]:
+    """The corner whose η comes closest to 1 away from DC (where every design has η → 1), by
+    the checker run on each corner (once per distinct pair of dampings).
+
+    Parameters
+    ----------
+    box : list of Plant
+        Corners of the robot box.
+    g : Gains
+    ctrl : Controller
+        The problem's ``controller`` block.
+
+    Returns
+    -------
+    dict
+        ``{m_m, b_m, m_s, b_s, min_eta, frequency_rad_s}``.
+    """
+    best: tuple[float, Plant, Verdict] | None = None
+    seen: set[tuple[float, float]] = set()
+    for p in box:
+        if (p.b_m, p.b_s) in seen:   # the arm masses do not enter η (docs/theory.md §1, §2b): the same verdict
+            continue
+        seen.add((p.b_m, p.b_s))
+        v = certify_design([p], g, ctrl)
+        score = v.min_eta if v.worst_frequency_rad_s > 0 and math.isfinite(v.min_eta) else math.inf
+        if best is None or score < best[0]:
+            best = (score, p, v)
+    assert best is not None
+    _, p, v = best
+    return {"m_m": p.m_m, "b_m": p.b_m, "m_s": p.m_s, "b_s": p.b_s, "min_eta": jsonable(v.min_eta),
+            "frequency_rad_s": float(v.worst_frequency_rad_s)}

@@ -49,6 +49,7 @@ from synth.optimize.status import Status
 from synth.spec.problem import GAIN_NAMES
 from synth.optimize.constraints import noise_nodes
 from synth.optimize.data import SAFETY, DesignData, normaliser
+from synth.optimize.nlp_hessian import hess_lag
 
 __all__ = ["EXPAND_CORNERS", "map_status", "NlpResult", "NlpProblem"]
 
@@ -282,8 +283,8 @@ class NlpProblem:
                                                 "acceptable_tol": 1e-6, "acceptable_iter": 5, "mu_init": 1e-4,
                                                 **(ipopt or {})}}
         if nc > EXPAND_CORNERS:
-            opts["hess_lag"] = self._hess_lag(ca, data, y, par, cc, total, werr, f_rest, xvar, pm, corners_m,
-                                              n_stab + n_noise, int(gvec.numel()))
+            opts["hess_lag"] = hess_lag(ca, data, (y, par, cc), (total, werr), f_rest, xvar, pm, corners_m,
+                                        n_stab + n_noise, int(gvec.numel()))
         else:   # few corners: the expanded (SX) form evaluates fastest and builds as fast
             opts["expand"] = True
         self.solver = ca.nlpsol("synth_design", "ipopt", {"x": xvar, "p": pm, "f": goal, "g": gvec}, opts)
@@ -295,46 +296,6 @@ class NlpProblem:
             self.corner_fn = None
 
     # ----------------------------------------------------------------------------------------
-
-    @staticmethod
-    def _hess_lag(ca: Any, data: DesignData, y: Any, par: Any, cc: Any, total: Any, werr: Any, f_rest: Any,
-                  xvar: Any, pm: Any, corners_m: Any, n_rest: int, n_g: int) -> Any:
-        """IPOPT's Hessian of the Lagrangian, assembled from single-corner SX Hessians.
-
-        ``σ f + λᵀ g`` has second derivatives only through each corner's objective terms (the
-        mean ``total_c``, or the ``w_e² err`` rows of ``worst_case``), the stability rows and the
-        epigraph squares ``eps_c²``; the per-corner Hessian ``∇²_y (α_c total_c + β_cᵀ werr_c)``
-        is built symbolically once and mapped (summed) over the corners, which evaluates as fast
-        as the inlined SX form and builds in a fraction of its time.
-        """
-        nf, nc = int(y.numel()), int(corners_m.size2())
-        worst_metric = data.metric == "worst_case"
-        robust_worst = nc > 1 and data.robust == "worst"
-        nw = int(werr.numel()) if worst_metric else 0
-        alpha, beta = ca.SX.sym("alpha"), ca.SX.sym("beta", nw)
-        lag_c = alpha * total + (ca.dot(beta, werr) if worst_metric else 0)
-        h_c = ca.Function("corner_hessian", [y, par, cc, alpha, beta], [ca.hessian(lag_c, y)[0]])
-        x, lam_f, lam_g = ca.MX.sym("x", xvar.numel()), ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n_g)
-        ym = x[:nf]
-        epi = lam_g[n_rest:]
-        if worst_metric:
-            alphas = ca.MX.zeros(1, nc)
-            betas = -ca.reshape(epi[: nw * nc], nw, nc)
-        elif robust_worst:
-            alphas, betas = -ca.transpose(epi[:nc]), ca.MX.zeros(0, nc)
-        else:
-            alphas, betas = ca.repmat(lam_f / nc, 1, nc), ca.MX.zeros(0, nc)
-        mapped = h_c.map("corner_hessians", "serial", nc, [0, 1], [0])    # y, par shared; the Hessians summed
-        h_r = ca.hessian(ca.dot(lam_g[:n_rest], f_rest(ym, pm)), x)[0][:nf, :nf]    # CasADi's own AD of one SX function
-        h_yy = mapped(ym, pm, corners_m, alphas, betas) + h_r
-        n_eps = int(xvar.numel()) - nf
-        diag = ca.MX.zeros(n_eps, 1)
-        if worst_metric:   # rows eps_c² - w_e² err_c: 2 Σ λ per corner
-            diag[:nc] = 2 * ca.transpose(ca.sum1(ca.reshape(epi[: nw * nc], nw, nc)))
-        hess = ca.diagcat(h_yy, ca.diag(diag)) if n_eps else h_yy
-        hess = ca.triu(ca.densify(hess))
-        return ca.Function("nlp_hess_l", [x, pm, lam_f, lam_g], [hess], ["x", "p", "lam_f", "lam_g"],
-                           ["triu_hess_gamma_x_x"])
 
     @staticmethod
     def _corner_terms(ca: Any, data: DesignData, z: tuple[tuple[Any, Any], ...], syms: dict[str, Any]) -> tuple[Any, Any, Any]:

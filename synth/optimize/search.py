@@ -60,7 +60,8 @@ from synth.certify.joint import certify_design
 from synth.model.objective import objective
 from synth.files import jsonable
 from synth.model.twoport import Gains, Plant, plants
-from synth.optimize.candidates import Candidate, candidate, free_values, gains_of, noise_ok, vector_of
+from synth.optimize.candidates import (Candidate, binding_corner, candidate, free_values, gains_of, in_bounds,
+                                       noise_ok, vector_of)
 from synth.optimize.data import EXTRA_SLOTS, SAFETY, DesignData, constraint_grid, design_data, padded
 from synth.optimize.dense import dense_violations, explain_infeasible, failing_frequencies
 from synth.optimize.status import Status
@@ -258,7 +259,7 @@ def _finish(joint: Joint, data: DesignData, box: list[Plant], ctrl: Controller, 
     info["certificate"] = v.certificate
     info["binding"] = v.binding
     if len(box) > 1:
-        info["binding_corner"] = _binding_corner(box, g, ctrl)
+        info["binding_corner"] = binding_corner(box, g, ctrl)
     if data.noise is not None:
         from synth.model.noise import force_noise
 
@@ -315,7 +316,7 @@ def _warm(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant], ctr
     if j_start < j:   # the start itself, when certified here (the exchange's interior offset costs a little)
         v_start = certify_design(box, start, ctrl)
         margin_ok = data.margin == 0 or dense_violations(data, start, omega)[1] >= -1e-9
-        if v_start.absolutely_stable and noise_ok(data, start) and margin_ok and _in_bounds(data, start):
+        if v_start.absolutely_stable and noise_ok(data, start) and margin_ok and in_bounds(data, start):
             g, j, v = start, j_start, v_start
             info["warm"]["kept_start"] = True
     info["warm"]["objective"] = jsonable(j)
@@ -441,36 +442,7 @@ def _nlp(data: DesignData, size: int) -> NlpProblem:
     return NlpProblem(data, size)
 
 
-def _in_bounds(data: DesignData, g: Gains) -> bool:
-    """Every free gain of ``g`` within its bounds and every other at its stated value."""
-    v = vector_of(g)
-    free = free_values(data, v)
-    fixed_ok = np.array_equal(data.gains_vector(free), v)
-    return fixed_ok and bool(np.all(free >= data.lo) and np.all(free <= data.hi))
-
-
 def _compiled(cache: dict[Any, Any], key: Any, build: Callable[[], Any]) -> Any:
     if key not in cache:
         cache[key] = build()
     return cache[key]
-
-
-def _binding_corner(box: list[Plant], g: Gains, ctrl: Controller) -> dict[str, float | None]:
-    """The corner whose η comes closest to 1 away from DC (where every design has η → 1), by
-    the checker run on each corner: ``{m_m, b_m, m_s, b_s, min_eta, frequency_rad_s}``."""
-    best: tuple[float, Plant, Verdict] | None = None
-    seen: set[tuple[float, float]] = set()
-    for p in box:
-        if (p.b_m, p.b_s) in seen:   # the arm masses do not enter η (docs/theory.md §1, §2b): the same verdict
-            continue
-        seen.add((p.b_m, p.b_s))
-        v = certify_design([p], g, ctrl)
-        score = v.min_eta if v.worst_frequency_rad_s > 0 and math.isfinite(v.min_eta) else math.inf
-        if best is None or score < best[0]:
-            best = (score, p, v)
-    assert best is not None
-    _, p, v = best
-    return {"m_m": p.m_m, "b_m": p.b_m, "m_s": p.m_s, "b_s": p.b_s, "min_eta": jsonable(v.min_eta),
-            "frequency_rad_s": float(v.worst_frequency_rad_s)}
-
-
