@@ -32,9 +32,11 @@ damped environment's resonance crosses the discrete band points — so the searc
    and margin hold).  If no NLP solution is certified, the best certified screen point is
    returned as ``OPTIMAL_INACCURATE``.
 
-With a warm ``start`` (a sweep's neighbouring design) only one IPOPT solve from it and the
-exchange run; the answer is kept when certified and no worse than the best feasible point of a
-coarse screen, otherwise the full search above runs.
+With a warm ``start`` (a sweep's neighbouring design) two IPOPT starts — it and the best point
+of a coarse screen — go through the same shared-sample refinement and exchange as step 2–3;
+the answer is kept when certified and no worse than that screen's best point, otherwise the
+full search above runs.  (A neighbour's design alone, exchanged directly, landed 0.09 % above
+the cold answer on the shipped damping sweep: the refinement is what makes them equal.)
 
 The required margin ``μ`` (``constraints.margin``) is enforced on the sample and checked on a
 refined dense grid; the checker certifies ``μ = 0``.
@@ -58,7 +60,8 @@ from synth.certify.joint import certify_design
 from synth.model.objective import objective
 from synth.files import jsonable
 from synth.model.twoport import Gains, Plant, plants
-from synth.optimize.candidates import Candidate, candidate, free_values, gains_of, noise_ok, vector_of
+from synth.optimize.candidates import (Candidate, binding_corner, candidate, free_values, gains_of, in_bounds,
+                                       noise_ok, vector_of)
 from synth.optimize.data import EXTRA_SLOTS, SAFETY, DesignData, constraint_grid, design_data, padded
 from synth.optimize.dense import dense_violations, explain_infeasible, failing_frequencies
 from synth.optimize.status import Status
@@ -146,9 +149,10 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None, start: Gai
     cache : dict, optional
         Compiled CasADi problems, keyed by structure; a module-level cache by default.
     start : Gains, optional
-        A warm start (e.g. the design of a neighbouring sweep point): one IPOPT solve from it
-        and the exchange with the checker; accepted when certified and no worse than a coarse
-        screen predicts (``info["warm_start"] = True``), else the full search runs.
+        A warm start (e.g. the design of a neighbouring sweep point): IPOPT from it and from
+        the best coarse-screen point, refined and exchanged with the checker as in the full
+        search; accepted when certified and no worse than that screen predicts
+        (``info["warm_start"] = True``), else the full search runs.
     timings : dict, optional
         Filled with the seconds of each phase (``build``, ``screen``, ``nlp``, ``exchange``,
         ``report``, ``total``; ``warm`` for a warm start), the same numbers as
@@ -255,7 +259,7 @@ def _finish(joint: Joint, data: DesignData, box: list[Plant], ctrl: Controller, 
     info["certificate"] = v.certificate
     info["binding"] = v.binding
     if len(box) > 1:
-        info["binding_corner"] = _binding_corner(box, g, ctrl)
+        info["binding_corner"] = binding_corner(box, g, ctrl)
     if data.noise is not None:
         from synth.model.noise import force_noise
 
@@ -271,36 +275,60 @@ def _finish(joint: Joint, data: DesignData, box: list[Plant], ctrl: Controller, 
 
 def _warm(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant], ctrl: Controller, start: Gains,
           omega: NDArray[np.float64], size: int, info: dict[str, Any]) -> tuple[Gains, float, Verdict] | None:
-    """One IPOPT solve from ``start`` and the exchange with the checker; the certified design
-    and its objective when it is no worse than the best feasible point of a coarse screen
-    (:data:`WARM_SCREEN` of the dense screen's budget), else None (the full search runs)."""
+    """The warm path: two IPOPT starts — ``start`` and the best feasible point of a coarse
+    screen (:data:`WARM_SCREEN` of the dense screen's budget) — refined on the same shared,
+    growing constraint sample as the full search (:func:`_multistart`) and sent to the same
+    exchange with the checker.  The certified design and its objective when it is no worse than
+    that screen's best point, else None (the full search runs).
+
+    The second start and the shared refinement are what make a warm answer the cold one: a
+    neighbour's design alone lands in the nearest ripple minimum of ``k``, and the exchange's
+    deeper interior offsets alone cost the last 0.1 % of the objective."""
     from synth.optimize.screen import screen
 
-    r = nlp.solve(data, free_values(data, vector_of(start)), padded(omega, size))
-    info["warm"] = {"status": r.return_status, "iterations": r.iterations}
-    if not r.status.has_solution:
+    scr = screen(data, omega, work=WARM_SCREEN)
+    predicted = float(scr.objective[scr.feasible].min()) if scr.feasible.any() else math.inf
+    nf = len(data.free)
+    starts = [candidate(data, (-1,) * nf, vector_of(start), math.nan, True, "warm")]
+    if scr.feasible.any():
+        ok = np.flatnonzero(scr.feasible)
+        i = int(ok[np.lexsort((ok, scr.objective[ok]))][0])
+        starts.append(candidate(data, tuple(int(k) for k in scr.index[i]), scr.gains[i], float(scr.objective[i]), True,
+                                "screen"))
+    solved, iterations, shared_rounds, omega = _multistart(data, nlp, starts, omega, size)
+    info["warm"] = {"statuses": [r.return_status for r in solved], "iterations": iterations,
+                    "shared_rounds": shared_rounds, "screen_objective": jsonable(predicted)}
+    scored = sorted(((objective(joint, gains_of(r.gains), box), i, r) for i, r in enumerate(solved)
+                     if r.status.has_solution), key=lambda x: (x[0], x[1]))
+    found: tuple[Gains, float, Verdict] | None = None
+    rounds_total = 0
+    for _, _, r in scored[:2]:
+        g, rounds, v, _ = _exchange(data, nlp, box, ctrl, gains_of(r.gains), omega, size, r)
+        rounds_total += rounds
+        if g is not None and v is not None:
+            found = (g, objective(joint, g, box), v)
+            break
+    info["warm"]["exchange_rounds"] = rounds_total
+    if found is None:
         return None
-    g, rounds, v, _ = _exchange(data, nlp, box, ctrl, gains_of(r.gains), omega, size, r)
-    info["warm"]["exchange_rounds"] = rounds
-    if g is None or v is None:
-        return None
-    j = objective(joint, g, box)
+    g, j, v = found
     j_start = objective(joint, start, box)
     if j_start < j:   # the start itself, when certified here (the exchange's interior offset costs a little)
         v_start = certify_design(box, start, ctrl)
         margin_ok = data.margin == 0 or dense_violations(data, start, omega)[1] >= -1e-9
-        if v_start.absolutely_stable and noise_ok(data, start) and margin_ok and _in_bounds(data, start):
+        if v_start.absolutely_stable and noise_ok(data, start) and margin_ok and in_bounds(data, start):
             g, j, v = start, j_start, v_start
             info["warm"]["kept_start"] = True
-    scr = screen(data, omega, work=WARM_SCREEN)
-    predicted = float(scr.objective[scr.feasible].min()) if scr.feasible.any() else math.inf
-    info["warm"].update(objective=jsonable(j), screen_objective=jsonable(predicted))
+    info["warm"]["objective"] = jsonable(j)
     if not j <= predicted * (1 + BEST_RTOL):
         return None
+    best_j = scored[0][0]
+    reaching = sum(1 for x in scored if x[0] <= best_j * (1 + BEST_RTOL) + 1e-12)
     info["warm_start"] = True
-    info["starts"], info["starts_reaching_best"], info["exchange_rounds"] = 1, 1, rounds
-    info["nlp"] = {"starts": 1, "starts_reaching_best": 1, "statuses": [r.return_status], "iterations": [r.iterations],
-                   "shared_rounds": 0, "objectives": [jsonable(j)]}
+    info["starts"], info["starts_reaching_best"], info["exchange_rounds"] = len(starts), reaching, rounds_total
+    info["nlp"] = {"starts": len(starts), "starts_reaching_best": reaching, "statuses": info["warm"]["statuses"],
+                   "iterations": iterations, "shared_rounds": shared_rounds,
+                   "objectives": [jsonable(x[0]) for x in scored]}
     return g, j, v
 
 
@@ -414,32 +442,7 @@ def _nlp(data: DesignData, size: int) -> NlpProblem:
     return NlpProblem(data, size)
 
 
-def _in_bounds(data: DesignData, g: Gains) -> bool:
-    """Every free gain of ``g`` within its bounds and every other at its stated value."""
-    v = vector_of(g)
-    free = free_values(data, v)
-    fixed_ok = np.array_equal(data.gains_vector(free), v)
-    return fixed_ok and bool(np.all(free >= data.lo) and np.all(free <= data.hi))
-
-
 def _compiled(cache: dict[Any, Any], key: Any, build: Callable[[], Any]) -> Any:
     if key not in cache:
         cache[key] = build()
     return cache[key]
-
-
-def _binding_corner(box: list[Plant], g: Gains, ctrl: Controller) -> dict[str, float | None]:
-    """The corner whose η comes closest to 1 away from DC (where every design has η → 1), by
-    the checker run on each corner: ``{m_m, b_m, m_s, b_s, min_eta, frequency_rad_s}``."""
-    best: tuple[float, Plant, Verdict] | None = None
-    for p in box:
-        v = certify_design([p], g, ctrl)
-        score = v.min_eta if v.worst_frequency_rad_s > 0 and math.isfinite(v.min_eta) else math.inf
-        if best is None or score < best[0]:
-            best = (score, p, v)
-    assert best is not None
-    _, p, v = best
-    return {"m_m": p.m_m, "b_m": p.b_m, "m_s": p.m_s, "b_s": p.b_s, "min_eta": jsonable(v.min_eta),
-            "frequency_rad_s": float(v.worst_frequency_rad_s)}
-
-
