@@ -90,15 +90,45 @@ class DiscreteFilter:
 
 
 def _tustin(num: list[float], den: list[float], rate_hz: float, warp_rad_s: float) -> DiscreteFilter:
-    """Bilinear image of ``num(s)/den(s)`` (descending powers of s), pre-warped at ``warp_rad_s``."""
-    from scipy.signal import bilinear_zpk, tf2zpk, zpk2tf
+    """Bilinear image of ``num(s)/den(s)`` (descending powers of s), pre-warped at ``warp_rad_s``.
 
-    c = warp_rad_s / math.tan(warp_rad_s / (2.0 * rate_hz))  # s = c (1 - z⁻¹)/(1 + z⁻¹)
-    z, p, k = tf2zpk(num, den)
-    zd, pd, kd = bilinear_zpk(z, p, k, fs=c / 2.0)
-    b, a = zpk2tf(zd, pd, kd)
-    b, a = np.real(b), np.real(a)
+    With ``s = c (1 − z⁻¹)/(1 + z⁻¹)`` and ``n`` the larger degree, multiplying through by
+    ``(1 + z⁻¹)ⁿ`` gives ``Σ_i p_i cⁱ (1 − z⁻¹)ⁱ (1 + z⁻¹)ⁿ⁻ⁱ`` for each polynomial ``Σ_i p_i sⁱ``,
+    in ascending powers of ``z⁻¹`` (numpy only: scipy.signal costs a process ~0.8 s to import).
+    """
+    c = warp_rad_s / math.tan(warp_rad_s / (2.0 * rate_hz))
+    n = max(len(num), len(den)) - 1
+    P = np.polynomial.polynomial
+
+    def image(coeffs: list[float]) -> NDArray[np.float64]:
+        out = np.zeros(n + 1)
+        for i, p_i in enumerate(reversed(coeffs)):            # p_i multiplies s^i
+            if p_i:
+                term = P.polymul(P.polypow([1.0, -1.0], i), P.polypow([1.0, 1.0], n - i))
+                out[:term.size] += p_i * c ** i * term
+        return out
+
+    b, a = image(num), image(den)
     return DiscreteFilter(tuple(float(x) for x in b / a[0]), tuple(float(x) for x in a / a[0]), rate_hz)
+
+
+def _canonical_ss(b: NDArray[np.float64], a: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+    """Controller canonical form ``(A, B, C, D)`` of ``b(z⁻¹)/a(z⁻¹)`` (equal lengths, ``a[0] ≠ 0``).
+
+    The realisation scipy.signal.tf2ss gives: ``A`` has ``−a[1:]/a[0]`` on its first row and ones
+    on its subdiagonal, ``B = e₁``, ``C = b[1:] − b[0] a[1:]`` (normalised), ``D = b[0]``.
+    """
+    b, a = b / a[0], a / a[0]
+    n = a.size - 1
+    A = np.zeros((n, n))
+    if n:
+        A[0] = -a[1:]
+        A[1:, :-1] = np.eye(n - 1)
+    B = np.zeros((n, 1))
+    if n:
+        B[0, 0] = 1.0
+    C = (b[1:] - b[0] * a[1:]).reshape(1, n)
+    return A, B, C, np.array([[b[0]]])
 
 
 def _check(w0: float, rate_hz: float) -> None:
@@ -271,14 +301,12 @@ class DiscreteController:
         C : ndarray, shape (2, n)
         D : ndarray, shape (2, 2)
         """
-        from scipy.signal import tf2ss
-
         shared = self.damper == self.velocity        # D = V: the damper reads the velocity states
         filters = (self.velocity, self.acceleration) if shared else (self.velocity, self.acceleration, self.damper)
         blocks = []   # (A, B, C, D) of each filter, SISO; b and a padded to one length (powers of z⁻¹)
         for f in filters:
             n = max(len(f.b), len(f.a))
-            blocks.append(tf2ss(np.pad(np.array(f.b, float), (0, n - len(f.b))),
+            blocks.append(_canonical_ss(np.pad(np.array(f.b, float), (0, n - len(f.b))),
                                 np.pad(np.array(f.a, float), (0, n - len(f.a)))))
         nf = len(blocks)
         # estimator outputs e = [v_m, a_m, (d_m), v_s, a_s, (d_s)] from inputs [x_m, x_s]
