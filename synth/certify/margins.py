@@ -13,7 +13,16 @@ box, :func:`design_margins` finds by bisection on that same certificate
 Extra arm damping is a passive element in series with the hand or the environment (it acts on
 the same velocity), so a design certified at the least-damped corner is certified at every more
 damped one: the bisections need only that corner, and the certified set of a damping is an
-interval.  Bisection stops at relative width :data:`REL_TOL`.
+interval.  Bisection stops at relative width :data:`REL_TOL`, which keeps each margin within
+``1e-2`` relative of its true boundary on the certified side.
+
+For a sampled controller the §2b quantities give the boundaries almost in closed form: 3c reads
+``2 Re Z11 Re Z22 >= Re P + |P|`` with ``Re Z11 = b_m - ck(θ)``, ``Re Z22 = b_s - ck(θ)``, so
+the lowest master damping is ``sup_θ [ck + (Re P + |P|)/(2 Re Z22)]`` (and symmetrically for
+the slave), and the entries ``K11, K12, K21`` are affine in each gain.  Each boundary is located
+that way on a dense θ grid and then proved by the certificate just inside (certified) and just
+outside (not certified), two calls instead of a bisection; bisection remains the fallback
+whenever that proof does not come out.
 """
 
 from __future__ import annotations
@@ -23,14 +32,16 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
-from synth.certify.joint import certify_design
+from synth.certify.joint import certify_design, controller_of
+from synth.model.controller import DiscreteController
 from synth.model.twoport import Gains, Plant, joint_gains, plants
 from synth.spec.problem import Joint
 
 __all__ = ["DELAY_CAP", "FACTOR_CAP", "MARGIN_GAINS", "REL_TOL", "Margins", "design_margins"]
 
-REL_TOL = 1e-4
+REL_TOL = 2e-3
 """Relative width at which a bisection stops."""
 FACTOR_CAP = 10.0
 """Largest gain factor searched; a factor at the cap means "at least this"."""
@@ -173,7 +184,7 @@ def _boundary(f: Any, good: tuple[float, float], bad: tuple[float, float]) -> fl
     return g
 
 
-def design_margins(joint: Joint, gains: Gains | None = None) -> Margins:
+def design_margins(joint: Joint, gains: Gains | None = None, *, locate: bool = True) -> Margins:
     """Margins of ``gains`` on ``joint`` (see the module docstring), all by bisection on
     :func:`~synth.certify.joint.certify_design`.
 
@@ -184,6 +195,12 @@ def design_margins(joint: Joint, gains: Gains | None = None) -> Margins:
         ``robot.uncertainty.delay_samples`` extra samples throughout.
     gains : Gains, optional
         Default the joint's stated gains.
+    locate : bool
+        For a sampled controller, first locate each damping and gain-factor boundary from the
+        §2b quantities on a dense θ grid (docs/theory.md §2b; refined around the extremum) and
+        prove it with two certificates, one just inside and one just outside; a boundary that
+        is not confirmed so falls back to bisection.  False: bisection on the certificate only
+        (the reference the benchmark compares with).
 
     Returns
     -------
@@ -199,8 +216,14 @@ def design_margins(joint: Joint, gains: Gains | None = None) -> Margins:
     if not ok0 or not _box_ok(box, g, joint, base, c):
         return Margins(False, calls=c.calls)
     _, b_m0, _, b_s0 = joint.robot.nominal()
+    ctrl = _controller(g, joint, base) if locate else None
     arms = {}
-    for arm, hi, at in (("m", b_m_low, lambda b: c.at(b, b_s_low, g)), ("s", b_s_low, lambda b: c.at(b_m_low, b, g))):
+    for arm, hi, other, at in (("m", b_m_low, b_s_low, lambda b: c.at(b, b_s_low, g)),
+                               ("s", b_s_low, b_m_low, lambda b: c.at(b_m_low, b, g))):
+        found = None if ctrl is None else _confirmed(_least_damping(ctrl, other), at, rising=False)
+        if found is not None and found <= hi:
+            arms[arm] = found
+            continue
         zero = at(0.0)
         arms[arm] = 0.0 if zero[0] else _boundary(at, (hi, s0), (0.0, zero[1]))
     bm_min, bs_min = arms["m"], arms["s"]
@@ -213,6 +236,15 @@ def design_margins(joint: Joint, gains: Gains | None = None) -> Margins:
     for name in (n for n in MARGIN_GAINS if getattr(g, n) != 0):
         def scaled(f: float, n: str = name) -> tuple[bool, float]:
             return c.at(b_m_low, b_s_low, g.with_(**{n: getattr(g, n) * f}))
+        twice = _controller(g.with_(**{name: 2.0 * getattr(g, name)}), joint, base) if ctrl is not None else None
+        located = math.nan if ctrl is None or twice is None else _largest_factor(ctrl, twice, b_m_low, b_s_low)
+        if located == FACTOR_CAP and scaled(FACTOR_CAP)[0]:
+            factors[name] = FACTOR_CAP
+            continue
+        found = _confirmed(located, scaled, rising=True) if located < FACTOR_CAP else None
+        if found is not None and found >= 1.0:
+            factors[name] = found
+            continue
         top = scaled(FACTOR_CAP)
         factors[name] = FACTOR_CAP if top[0] else _boundary(scaled, (1.0, s0), (FACTOR_CAP, top[1]))
     return Margins(True, b_m0, bm_min, _pct(bm_min, b_m0), b_s0, bs_min, _pct(bs_min, b_s0), delay,
@@ -229,3 +261,91 @@ def _box_ok(box: list[Plant], g: Gains, joint: Joint, base: int, c: _Counter) ->
 
 def _pct(value: float, nominal: float) -> float:
     return 100.0 * (value / nominal - 1.0) if nominal > 0 else math.nan
+
+
+def _controller(g: Gains, joint: Joint, base: int) -> DiscreteController | None:
+    """The sampled controller the certificate sees (None when continuous or not buildable)."""
+    try:
+        return controller_of(g, joint.controller, base)
+    except ValueError:
+        return None
+
+
+# -- sampled controllers: the boundary read off the §2b quantities, then proved ------------
+
+_THETA = np.pi * np.logspace(-6.0, 0.0, 3000)
+"""Log-spaced θ (rad/sample) on which a sampled boundary is first located (then refined)."""
+_IN, _OUT = 5e-4, 4e-3
+"""Relative steps inside and outside a located boundary at which the certificate confirms it."""
+
+
+def _terms(ctrl: DiscreteController, theta: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.complex128]]:
+    """``(Re[(λ/T)(1-e^{-jθ}) K11], P)`` of docs/theory.md §2b at ``theta``: then
+    ``Re Z11 = b_m − ck``, ``Re Z22 = b_s − ck`` and 3c reads ``2 Re Z11 Re Z22 ≥ Re P + |P|``."""
+    k11, k12, k21 = ctrl.k_entries(theta)
+    half = 0.5 * theta
+    c = (0.5 / ctrl.rate_hz) * (1.0 + 1j * np.cos(half) / np.sin(half))
+    return (c * k11).real, c * c * k12 * k21
+
+
+def _least_damping(ctrl: DiscreteController, other: float) -> float:
+    """The exact lowest damping of one arm (the other at ``other``) for which 3a–3c hold:
+    ``sup_θ [ck + (Re P + |P|)/(2 (other − ck))]``, from :data:`_THETA` refined twice around
+    its maximum; NaN when the other arm's condition fails somewhere."""
+    def h(theta: NDArray[np.float64]) -> NDArray[np.float64]:
+        ck, p = _terms(ctrl, theta)
+        rest = other - ck
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out = ck + (p.real + np.abs(p)) / (2.0 * rest)
+        return np.where(rest > 0, out, np.nan)
+
+    theta = _THETA
+    for _ in range(3):
+        v = h(theta)
+        if not np.all(np.isfinite(v)):
+            return math.nan
+        i = int(np.argmax(v))
+        best = float(v[i])
+        lo, hi = theta[max(i - 1, 0)], theta[min(i + 1, theta.size - 1)]
+        theta = np.linspace(lo, hi, 201)
+    return best
+
+
+def _largest_factor(ctrl: DiscreteController, twice: DiscreteController, b_m: float, b_s: float) -> float:
+    """The largest factor ``f`` in ``[1, FACTOR_CAP]`` on one gain for which 3a–3c hold on
+    :data:`_THETA` (``twice`` is the controller with that gain doubled: the entries are affine in
+    each gain), by bisection to ``1e-6`` relative; NaN when they fail at ``f = 1``."""
+    k1, k2 = ctrl.k_entries(_THETA), twice.k_entries(_THETA)
+    half = 0.5 * _THETA
+    c = (0.5 / ctrl.rate_hz) * (1.0 + 1j * np.cos(half) / np.sin(half))
+    e11, e12, e21 = (b - a for a, b in zip(k1, k2))
+
+    def ok(f: float) -> bool:
+        d = f - 1.0
+        ck = (c * (k1[0] + d * e11)).real
+        p = c * c * (k1[1] + d * e12) * (k1[2] + d * e21)
+        r11, r22 = b_m - ck, b_s - ck
+        return bool(np.all(r11 >= 0) and np.all(r22 >= 0) and np.all(2.0 * r11 * r22 >= p.real + np.abs(p)))
+
+    if not ok(1.0):
+        return math.nan
+    if ok(FACTOR_CAP):
+        return FACTOR_CAP
+    lo, hi = 1.0, FACTOR_CAP
+    while hi - lo > 1e-6 * lo:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return lo
+
+
+def _confirmed(located: float, at: Any, rising: bool) -> float | None:
+    """``located·(1 ∓ _IN)`` when the certificate holds there and fails at ``located·(1 ± _OUT)``
+    (``rising``: certified below, as a gain factor; else certified above, as a damping), else
+    None (the caller then brackets it with the certificate alone)."""
+    if not (math.isfinite(located) and located > 0):
+        return None
+    s = -1.0 if rising else 1.0
+    inside = located * (1.0 + s * _IN)
+    if not at(inside)[0] or at(located * (1.0 - s * _OUT))[0]:
+        return None
+    return inside
