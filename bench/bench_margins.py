@@ -1,7 +1,9 @@
 """Margins speed: :func:`synth.certify.margins.design_margins` on certified davinci_psm designs.
 
-Baseline (same process): one call of :func:`synth.certify.joint.certify_design` at the
-least-damped corner, so the ratio says how many certificates a margins computation costs.
+Baselines (same process): one call of :func:`synth.certify.joint.certify_design` at the
+least-damped corner, so the ratio says how many certificates a margins computation costs, and
+the certificate-bisection reference ``design_margins(..., locate=False)`` (the algorithm before
+the sampled boundaries were located from the §2b quantities), with the speed-up against it.
 Each design is timed best-of-3 (the machine is shared); the goal is < 50 ms per joint.
 
 Run from the repository root: ``python bench/bench_margins.py``; writes ``bench/out/bench_margins.txt``.
@@ -10,8 +12,11 @@ Run from the repository root: ``python bench/bench_margins.py``; writes ``bench/
 from __future__ import annotations
 
 import statistics
+import sys
 import time
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from synth.certify.joint import certify_design
 from synth.certify.margins import design_margins
@@ -35,7 +40,7 @@ def _best(fn, repeat: int = 3) -> float:
 def main() -> None:
     """Time the margins of each design and print the median ms, calls and ratio."""
     joint = load_problem(ROOT / "problems" / "davinci_psm.yaml").joints[0]
-    rows, t_m, t_c, calls = [], [], [], []
+    rows, t_m, t_c, t_b, calls = [], [], [], [], []
     for k, w0 in DESIGNS:
         g = joint_gains(joint).with_(k=k, w0=w0)
         m = design_margins(joint, g)                              # warm-up
@@ -44,12 +49,16 @@ def main() -> None:
             continue
         tm = _best(lambda: design_margins(joint, g))
         tc = _best(lambda: certify_design([Plant(0.18, 0.8, 0.639, 0.96)], g, joint.controller))
-        t_m.append(tm), t_c.append(tc), calls.append(m.calls)
+        ref = design_margins(joint, g, locate=False)
+        tb = _best(lambda: design_margins(joint, g, locate=False))
+        t_m.append(tm), t_c.append(tc), t_b.append(tb), calls.append(m.calls)
         rows.append(f"k={k:g} w0={w0:g}: {1e3 * tm:.1f} ms, {m.calls} calls, one certificate {1e3 * tc:.2f} ms "
-                    f"(ratio {tm / tc:.0f}); {m.sentence()}")
+                    f"(ratio {tm / tc:.0f}); bisection only {1e3 * tb:.1f} ms, {ref.calls} calls "
+                    f"(speed-up {tb / tm:.1f}x); {m.sentence()}")
     rows.append(f"median {1e3 * statistics.median(t_m):.1f} ms per joint (goal < 50 ms), median "
                 f"{statistics.median(calls):.0f} certificate calls, median one-certificate "
-                f"{1e3 * statistics.median(t_c):.2f} ms")
+                f"{1e3 * statistics.median(t_c):.2f} ms; bisection only median {1e3 * statistics.median(t_b):.1f} ms "
+                f"(speed-up {statistics.median(t_b) / statistics.median(t_m):.1f}x)")
     text = "\n".join(rows)
     print(text)
     OUT.parent.mkdir(exist_ok=True)
