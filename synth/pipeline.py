@@ -19,6 +19,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from synth.certify.delays import certify_joint, delayed
 from synth.certify.joint import certify_design, controller_of
 from synth.certify.margins import design_margins
 from synth.certify.verdict import Verdict
@@ -57,9 +58,9 @@ def check_joint(joint: Joint, gains: Gains | None = None, witness: bool = True) 
     Verdict
     """
     g = gains or joint_gains(joint)
-    verdict = certify_design(plants(joint), g, joint.controller)
+    verdict, at = certify_joint(joint, g)      # and each extra sample of robot.uncertainty.delay_samples
     if witness and not verdict.absolutely_stable:
-        w = joint_witness(joint, g, verdict)
+        w = joint_witness(at, g, verdict)
         if w is not None:
             verdict = replace(verdict, witness=w)
     return verdict
@@ -144,7 +145,7 @@ def simulate_witness(joint: Joint, gains: Gains, out_dir: Path, stem: str = "wit
         ``branches`` are simulated too; its simulated growth is the fitted growth of the dominant
         mode (``metrics["dominant_growth_1_per_s"]``), to set against the exact ZOH prediction.
     """
-    verdict = certify_design(plants(joint), gains, joint.controller)
+    verdict, joint = certify_joint(joint, gains)      # joint: at the delay that fails
     entry: dict[str, Any] = {"joint": joint.name, "absolutely_stable": verdict.absolutely_stable}
     if verdict.absolutely_stable:
         return entry | {"status": "absolutely stable, no witness to simulate"}
@@ -257,10 +258,10 @@ def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = Tr
     else:
         from synth.optimize.search import optimize_joint
 
-        out = optimize_joint(joint, cache=cache, start=start)
+        out = optimize_joint(delayed(joint), cache=cache, start=start)   # designed against the extra delay
         gains, status, solver = out.gains, out.status, out.info
     t_solve = time.perf_counter() - t0
-    verdict = certify_design(corner_plants, gains, ctl) if gains is not None else None
+    verdict = certify_joint(joint, gains, corner_plants)[0] if gains is not None else None
     t_check = time.perf_counter() - t0 - t_solve
     reason = None
     if verdict is None or not verdict.absolutely_stable:
@@ -313,7 +314,7 @@ def paper_rules_design(corner_plants: list[Plant], ref: Gains) -> Gains:
 def _baselines(joint: Joint, corner_plants: list[Plant], ref: Gains) -> tuple[Baseline, ...]:
     designs = {"paper_rules": paper_rules_design(corner_plants, ref),
                "no_feedforward": Gains(k=ref.k, w0=ref.w0, b_c=ref.b_c)}
-    return tuple(Baseline(name, g, objective(joint, g, corner_plants), certify_design(corner_plants, g, joint.controller))
+    return tuple(Baseline(name, g, objective(joint, g, corner_plants), certify_joint(joint, g, corner_plants)[0])
                  for name, g in designs.items())
 
 

@@ -219,12 +219,12 @@ def recertify(gains: dict[str, Any], joint: Any, witness: bool = True) -> dict[s
         ``verified`` (bool), ``message`` (the checker's sentence, naming the failed condition),
         ``binding``, ``min_eta``, ``certificate_class``, ``corner`` and ``witness`` (or None).
     """
-    from synth.certify.joint import certify_design
-    from synth.model.twoport import Gains, plants
+    from synth.certify.delays import certify_joint
+    from synth.model.twoport import Gains
 
     try:
         g = Gains.from_dict(gains)
-        verdict = certify_design(plants(joint), g, joint.controller)
+        verdict, at = certify_joint(joint, g)     # and each extra sample of robot.uncertainty.delay_samples
     except (ValueError, TypeError, KeyError) as exc:  # e.g. w0 beyond Nyquist of the loop
         return {"verified": False, "message": f"the gains cannot be certified for this loop ({exc})",
                 "binding": None, "min_eta": None, "certificate_class": None, "corner": None, "witness": None}
@@ -233,7 +233,7 @@ def recertify(gains: dict[str, Any], joint: Any, witness: bool = True) -> dict[s
         try:
             from synth.pipeline import joint_witness
 
-            found = joint_witness(joint, g, verdict)
+            found = joint_witness(at, g, verdict)
         except (ImportError, ValueError, ArithmeticError):
             found = None
     return {"verified": bool(verdict.absolutely_stable), "message": verdict.message, "binding": verdict.binding,
