@@ -7,7 +7,11 @@
 #   encoders: 2 µm (slave) and 5 µm (master) at the joint output (assumed);
 #   tissue: soft-tissue stiffnesses 100–1000 N/m with light damping (typical surgical palpation).
 # Light damping leaves little room for feed-forward: at 1 kHz condition 3a alone needs
-# b_m >= k·tau, i.e. k <= 2000 N/m for b_m = 1 N·s/m.
+# b_m >= k·T/2, i.e. k <= 2000 N/m for b_m = 1 N·s/m; over the default uncertainty box (dampings
+# down to 80 %: 0.8 and 0.96 N·s/m) condition 3c allows k <= 873 N/m without feed-forward.
+# The stated gains (k = 600 N/m, w0 = 12 Hz) are certified by `check` over that box with margin:
+# they stay absolutely stable down to 0.44 N·s/m master and 0.48 N·s/m slave damping and up to
+# k × 1.45.  `solve` starts from them and goes to the boundary.
 name: davinci_psm
 description: dVRK PSM insertion joint at 1 kHz against soft tissue
 robot:
@@ -16,7 +20,7 @@ robot:
 controller:
   rate_hz: 1000
   delay_s: 0.0
-  gains: {k: 1000.0, w0: 75.39822368615503}
+  gains: {k: 600.0, w0: 75.39822368615503}
   free: [k, w0, m_s_ff]
   bounds: {k: [200, 1800], w0: [12.566, 377.0], m_s_ff: [0.0, 0.71]}
   friction_compensation: {model: dahl, level: 1.0}

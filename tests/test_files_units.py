@@ -30,9 +30,9 @@ def test_yaml_reads_1e3_as_a_number() -> None:
 
 def test_sweep_base_and_grid_read_1e3_as_numbers(tmp_path: Path) -> None:
     text = PSM.read_text(encoding="utf-8")
-    assert "gains: {k: 1000.0," in text
+    assert "gains: {k: 600.0," in text
     base = tmp_path / "base.yaml"
-    base.write_text(text.replace("gains: {k: 1000.0,", "gains: {k: 1e3,"), encoding="utf-8")
+    base.write_text(text.replace("gains: {k: 600.0,", "gains: {k: 1e3,"), encoding="utf-8")
     sweep = tmp_path / "sw.yaml"
     sweep.write_text("name: sw\nbase: base.yaml\nmethod: paper-rules\n"
                      "grid:\n  controller.gains.k: [1e3, 1.5e3]\n", encoding="utf-8")

@@ -157,7 +157,7 @@ def _joint_report(jr: dict[str, Any], joint: Any, problem: Any, with_traces: boo
         "designs": designs, "rules": jr.get("rules") or {},
         "certificate": _certificate(verification, plant), "simulation_metrics": verification.get("simulation"),
         "transparency": None, "band_hz": None, "environments": None, "discrete": None, "recheck": recheck,
-        "robustness": {"sensitivity": jr.get("sensitivity"), "curve": jr.get("robustness_curve"),
+        "robustness": {"sensitivity": jr.get("sensitivity"), "curve": jr.get("robustness_curve"), "margins": jr.get("margins"),
                        "damping_uncertainty": joint.robot.uncertainty.damping if joint is not None else None},
     }
     if recheck is not None and not recheck["verified"]:

@@ -1,17 +1,24 @@
-"""The report section "What limits this design" and the price-of-robustness figure.
+"""The margins table, the report section "What limits this design" and the price-of-robustness figure.
 
-Both come from result.json's ``sensitivity`` and ``robustness_curve`` of a joint
+The table headed :data:`MARGINS_HEADING` comes from result.json's ``margins`` of a joint
+(:func:`synth.certify.margins.design_margins`, written by ``solve`` for a verified design); the
+section and the figure from its ``sensitivity`` and ``robustness_curve``
 (:func:`synth.sensitivity.analyse`, written by ``solve`` unless ``--no-sensitivity``); a joint
-without them gets no section.
+without them gets none.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
+from synth import units
+from synth.certify.margins import DELAY_CAP, FACTOR_CAP
 from synth.report.figures import COLOURS, STYLE, Figure, _new, _png
 
-__all__ = ["curve_figure", "robustness_blocks"]
+__all__ = ["MARGINS_HEADING", "curve_figure", "margins_blocks", "robustness_blocks"]
+
+MARGINS_HEADING = "these gains stay absolutely stable while …"
+"""Heading of the margins table (the same words as the margins line of ``solve`` and ``check``)."""
 
 Block = tuple[Any, ...]
 
@@ -72,8 +79,55 @@ def curve_figure(curve: list[dict[str, Any]], design_uncertainty: float | None,
     return Figure("robustness-curve", "Price of robustness", caption, png)
 
 
+def _signed(pct: float) -> str:
+    return f"−{abs(pct):.1f}" if pct < 0 else f"+{pct:.1f}"
+
+
+def margins_blocks(d: dict[str, Any]) -> list[Block]:
+    """The table headed :data:`MARGINS_HEADING`: one row per margin of result.json's ``margins``.
+
+    Rows: each arm's lowest certified damping (N·s/m, and percent of the stated nominal), the
+    extra whole samples of loop delay (and the same in ms, :func:`synth.units.ms`) for a sampled
+    loop, and the largest factor of each nonzero gain.
+
+    Parameters
+    ----------
+    d : dict
+        The joint's report data; ``d["robustness"]["margins"]`` is result.json's
+        ``joints[].margins`` (:meth:`synth.certify.margins.Margins.to_json`).
+
+    Returns
+    -------
+    list of block
+        Empty when the joint is not verified or has no certified margins.
+    """
+    m = (d.get("robustness") or {}).get("margins") or {}
+    if not d.get("verified") or not m.get("certified"):
+        return []
+    rows = []
+    for arm in ("master", "slave"):
+        lo, pct, nom = m.get(f"{arm}_damping_min"), m.get(f"{arm}_damping_percent"), m.get(f"{arm}_damping_nominal")
+        if lo is not None:
+            rows.append([f"{arm} damping", f"≥ {_fmt(lo)} N·s/m",
+                         f"{_signed(pct)} % of nominal ({_fmt(nom)} N·s/m)" if pct is not None else "—"])
+    n = m.get("extra_delay_samples")
+    if n is not None:
+        cap = "≥ " if n >= DELAY_CAP else ""
+        delay_ms = _fmt(units.ms(m.get("extra_delay_s") or 0.0))
+        rows.append(["extra delay", f"{cap}{n} sample{'s' if n != 1 else ''} (= {delay_ms} ms)",
+                     "beyond controller.delay_s and robot.uncertainty.delay_samples"])
+    for name, f in (m.get("gain_factors") or {}).items():
+        at_cap = f >= FACTOR_CAP
+        rows.append([f"gain {name}", f"up to × {_fmt(f)}",
+                     "at least: the search stops at this cap" if at_cap else "times its value in the design"])
+    return [("h", 3, MARGINS_HEADING, None),
+            ("table", ["margin", "stays certified while", "relative to the design"], rows,
+             "Each margin by bisection on the same certificate, the other arm at its least-damped value in "
+             "the robot box; result.json joints[].margins.")]
+
+
 def robustness_blocks(d: dict[str, Any]) -> list[Block]:
-    """The joint's "What limits this design" section: a ranked table and the curve figure.
+    """The joint's margins table and "What limits this design" section: a ranked table and the curve figure.
 
     Parameters
     ----------
@@ -84,13 +138,15 @@ def robustness_blocks(d: dict[str, Any]) -> list[Block]:
     Returns
     -------
     list of block
-        Empty when the joint is not verified or was not analysed.
+        The margins table (:func:`margins_blocks`), then the section; empty when the joint is not
+        verified, and no section when it was not analysed.
     """
     r = d.get("robustness") or {}
     sens, curve = r.get("sensitivity"), r.get("curve")
+    out: list[Block] = margins_blocks(d)
     if not d.get("verified") or not (sens or curve):
-        return []
-    out: list[Block] = [("h", 3, "What limits this design", None)]
+        return out
+    out.append(("h", 3, "What limits this design", None))
     if sens:
         out.append(("p", "Each row re-solves the problem with one change (not a linearisation): more damping on "
                          "an arm, a faster loop, or a bound the design sits on relaxed. Best first; a negative "

@@ -113,3 +113,12 @@ def test_delay_samples_are_the_base_of_every_margin():
     g = joint_gains(j1).with_(**changes)
     assert _ok(j1, g, 0.18, m1.master_damping_min * (1 + 1e-3), 0.639, 0.96, 1)
     assert not _ok(j1, g, 0.18, m1.master_damping_min * (1 - 1e-2), 0.639, 0.96, 1)
+
+
+def test_shipped_davinci_gains_are_certified_with_visible_margins():
+    joint = load_problem(REPO / "problems" / "davinci_psm.yaml").joints[0]
+    g = joint_gains(joint)
+    assert (g.k, g.m_s_ff) == (600.0, 0.0)
+    assert certify_design(plants(joint), g, joint.controller).absolutely_stable
+    m = design_margins(joint, g)
+    assert m.gain_factors["k"] > 1.4 and m.master_damping_percent < -50 and m.slave_damping_percent < -50
