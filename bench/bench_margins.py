@@ -25,7 +25,8 @@ from synth.spec.load import load_problem
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = Path(__file__).resolve().parent / "out" / "bench_margins.txt"
-DESIGNS = [(200.0, 30.0), (300.0, 75.4), (500.0, 75.4), (800.0, 150.0), (1000.0, 300.0)]
+DESIGNS = [(200.0, 30.0), (300.0, 75.4), (500.0, 75.4), (800.0, 150.0), (872.6906657847953, 376.90670818463946),
+           (1000.0, 300.0)]   # the fifth: solve's design, on the 3c boundary of the least-damped corner
 
 
 def _best(fn, repeat: int = 3) -> float:

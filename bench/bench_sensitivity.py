@@ -1,10 +1,12 @@
 """Sensitivity speed: the re-solves of :func:`synth.sensitivity.timed_analyse` against as many
-cold solves of the same changed problems, in the same process.
+cold solves of the same changed problems, in the same process; and the whole of ``solve`` with
+the default uncertainty, margins and sensitivity (the goal: < 5 s cold per joint).
 
-The re-solves are warm-started from the design's gains when
-:func:`synth.pipeline.solve_joint` accepts ``start=``; otherwise both sides are cold and the
-ratio is ~1.  Usage: ``python bench/bench_sensitivity.py [PROBLEM.yaml]`` (default
-problems/paper_example.yaml).
+The re-solves are warm-started from the design's gains and skip what only the final design
+needs (baselines, rule limits, the delay-model comparison, margins: ``solve_joint(...,
+details=False)``); a cold solve is what ``solve --set <change> --no-simulate`` runs.  Usage:
+``python bench/bench_sensitivity.py [PROBLEM.yaml]`` (default problems/davinci_psm.yaml); writes
+``bench/out/bench_sensitivity.txt``.
 """
 
 from __future__ import annotations
@@ -14,10 +16,11 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+OUT = Path(__file__).resolve().parent / "out" / "bench_sensitivity.txt"
 
 
 def main(argv: list[str]) -> int:
-    """Print the wall time of the analysis, of as many cold solves, and their ratio.
+    """Print the wall time of solve, margins and the analysis, of as many cold solves, and their ratio.
 
     Parameters
     ----------
@@ -25,16 +28,22 @@ def main(argv: list[str]) -> int:
         Optional problem file.
     """
     sys.path.insert(0, str(ROOT))
+    from synth.certify.margins import design_margins
     from synth.pipeline import solve, solve_joint
     from synth.sensitivity import CURVE_UNCERTAINTY, Change, _accepts_start, _changed, changes, timed_analyse
     from synth.spec.load import load_problem
 
-    problem = load_problem(argv[0] if argv else ROOT / "problems" / "paper_example.yaml")
-    jr = solve(problem, simulate=False).joints[0]
+    problem = load_problem(argv[0] if argv else ROOT / "problems" / "davinci_psm.yaml")
+    t0 = time.perf_counter()
+    jr = solve(problem, simulate=False).joints[0]          # includes the margins of the design
+    t_solve = time.perf_counter() - t0
     if not jr.verified:
         print("no verified design; nothing to analyse")
         return 1
     joint = problem.joints[0]
+    t = time.perf_counter()
+    design_margins(joint, jr.gains)
+    t_margins = time.perf_counter() - t
     a = timed_analyse(problem, jr)
     jobs = [_changed(joint, c) for c in changes(joint, jr.gains.as_dict())]  # type: ignore[union-attr]
     jobs += [_changed(joint, Change("robot.uncertainty", joint.robot.uncertainty.model_copy(update={"damping": u})))
@@ -43,8 +52,18 @@ def main(argv: list[str]) -> int:
     for j in jobs:
         solve_joint(problem, j, "optimize", simulate=False)
     cold = time.perf_counter() - t0
-    print(f"{problem.name}: {a.solves} re-solves ({'warm' if _accepts_start() else 'cold: solve_joint has no start='}) "
-          f"{a.seconds:.2f} s; {len(jobs)} cold solves {cold:.2f} s; ratio {a.seconds / cold:.2f}")
+    lines = [
+        f"{problem.name}: solve (default uncertainty, with margins) {t_solve:.2f} s, of which margins "
+        f"{1e3 * t_margins:.1f} ms; sensitivity {a.solves} re-solves "
+        f"({'warm' if _accepts_start() else 'cold: solve_joint has no start='}) {a.seconds:.2f} s",
+        f"the time of the sensitivity re-solves, compared with as many cold solves: {a.seconds:.2f} s against "
+        f"{len(jobs)} cold solves {cold:.2f} s, ratio {a.seconds / cold:.2f}",
+        f"solve + margins + sensitivity: {t_solve + a.seconds:.2f} s per joint (goal < 5 s cold)",
+    ]
+    text = "\n".join(lines)
+    print(text)
+    OUT.parent.mkdir(exist_ok=True)
+    OUT.write_text(text + "\n")
     return 0
 
 

@@ -230,7 +230,7 @@ def solve(problem: Problem, method: str = "optimize", simulate: bool = True) -> 
 
 
 def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = True,
-                cache: dict[str, Any] | None = None, start: Gains | None = None) -> JointResult:
+                cache: dict[str, Any] | None = None, start: Gains | None = None, details: bool = True) -> JointResult:
     """One joint of :func:`solve`; ``cache`` lets a sweep keep compiled problems between calls
     and ``start`` (method optimize) warm-starts the optimizer from a neighbouring design.
 
@@ -243,6 +243,9 @@ def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = Tr
     cache : dict, optional
     start : Gains, optional
         Warm start of :func:`synth.optimize.search.optimize_joint` (ignored by paper-rules).
+    details : bool
+        False: only the design, its verdict and objective (the re-solves of
+        :mod:`synth.sensitivity`): no baselines, rule limits, delay-model comparison or margins.
 
     Returns
     -------
@@ -270,9 +273,11 @@ def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = Tr
         if status.has_solution:
             status = Status.NOT_VERIFIED
     ref = gains if gains is not None else joint_gains(joint, start=True)    # baselines share its k, w0, b_c
-    baselines = _baselines(joint, corner_plants, ref)
-    rules = rule_bounds(corner_plants, ref.k, ref.w0, ctl).__dict__
-    comparison = delay_model_comparison(corner_plants, ctl, ref.k, ref.w0, rules["exact"])
+    baselines, rules, comparison = (), {}, None
+    if details:
+        baselines = _baselines(joint, corner_plants, ref)
+        rules = rule_bounds(corner_plants, ref.k, ref.w0, ctl).__dict__
+        comparison = delay_model_comparison(corner_plants, ctl, ref.k, ref.w0, rules["exact"])
     verified = verdict is not None and verdict.absolutely_stable and gains is not None
     sim = None
     if verified and simulate:
@@ -291,7 +296,7 @@ def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = Tr
         timings_s={"solve": t_solve, "certify": t_check, "total": time.perf_counter() - t0},
         simulation=sim, reason=reason,
         discrete=_discrete_json(gains if gains is not None else ref, joint), delay_model_comparison=comparison,
-        margins=design_margins(joint, gains) if verified else None)
+        margins=design_margins(joint, gains) if verified and details else None)
 
 
 def paper_rules_design(corner_plants: list[Plant], ref: Gains) -> Gains:

@@ -151,7 +151,8 @@ def _accepts_start() -> bool:
 
 
 def resolve(problem: Problem, joint: Joint, start: Any = None) -> JointResult:
-    """Re-solve one joint (method ``optimize``, no simulation), warm-started when possible.
+    """Re-solve one joint (method ``optimize``, no simulation, no baselines or margins: only the
+    design, its verdict and objective), warm-started when possible.
 
     Parameters
     ----------
@@ -166,8 +167,8 @@ def resolve(problem: Problem, joint: Joint, start: Any = None) -> JointResult:
     JointResult
     """
     if start is not None and _accepts_start():
-        return solve_joint(problem, joint, "optimize", simulate=False, start=start)  # type: ignore[call-arg]
-    return solve_joint(problem, joint, "optimize", simulate=False)
+        return solve_joint(problem, joint, "optimize", simulate=False, start=start, details=False)
+    return solve_joint(problem, joint, "optimize", simulate=False, details=False)
 
 
 def _num(x: float) -> float | None:

@@ -220,7 +220,7 @@ def design_margins(joint: Joint, gains: Gains | None = None, *, locate: bool = T
     arms = {}
     for arm, hi, other, at in (("m", b_m_low, b_s_low, lambda b: c.at(b, b_s_low, g)),
                                ("s", b_s_low, b_m_low, lambda b: c.at(b_m_low, b, g))):
-        found = None if ctrl is None else _confirmed(_least_damping(ctrl, other), at, rising=False)
+        found = None if ctrl is None else _confirmed(_least_damping(ctrl, other), at, rising=False, known=hi)
         if found is not None and found <= hi:
             arms[arm] = found
             continue
@@ -241,7 +241,7 @@ def design_margins(joint: Joint, gains: Gains | None = None, *, locate: bool = T
         if located == FACTOR_CAP and scaled(FACTOR_CAP)[0]:
             factors[name] = FACTOR_CAP
             continue
-        found = _confirmed(located, scaled, rising=True) if located < FACTOR_CAP else None
+        found = _confirmed(located, scaled, rising=True, known=1.0) if located < FACTOR_CAP else None
         if found is not None and found >= 1.0:
             factors[name] = found
             continue
@@ -314,38 +314,49 @@ def _least_damping(ctrl: DiscreteController, other: float) -> float:
 def _largest_factor(ctrl: DiscreteController, twice: DiscreteController, b_m: float, b_s: float) -> float:
     """The largest factor ``f`` in ``[1, FACTOR_CAP]`` on one gain for which 3a–3c hold on
     :data:`_THETA` (``twice`` is the controller with that gain doubled: the entries are affine in
-    each gain), by bisection to ``1e-6`` relative; NaN when they fail at ``f = 1``."""
+    each gain, so ``ck`` is affine and ``P`` quadratic in ``f − 1``), by bisection to ``2e-5``
+    relative; NaN when they fail at ``f = 1``."""
     k1, k2 = ctrl.k_entries(_THETA), twice.k_entries(_THETA)
     half = 0.5 * _THETA
     c = (0.5 / ctrl.rate_hz) * (1.0 + 1j * np.cos(half) / np.sin(half))
     e11, e12, e21 = (b - a for a, b in zip(k1, k2))
+    ck0, ck1 = (c * k1[0]).real, (c * e11).real
+    c2 = c * c
+    p0, p1, p2 = c2 * k1[1] * k1[2], c2 * (k1[1] * e21 + e12 * k1[2]), c2 * e12 * e21
 
     def ok(f: float) -> bool:
         d = f - 1.0
-        ck = (c * (k1[0] + d * e11)).real
-        p = c * c * (k1[1] + d * e12) * (k1[2] + d * e21)
+        ck = ck0 + d * ck1
         r11, r22 = b_m - ck, b_s - ck
-        return bool(np.all(r11 >= 0) and np.all(r22 >= 0) and np.all(2.0 * r11 * r22 >= p.real + np.abs(p)))
+        if min(r11.min(), r22.min()) < 0:
+            return False
+        p = p0 + d * (p1 + d * p2)
+        return bool(np.all(2.0 * r11 * r22 >= p.real + np.abs(p)))
 
     if not ok(1.0):
         return math.nan
     if ok(FACTOR_CAP):
         return FACTOR_CAP
     lo, hi = 1.0, FACTOR_CAP
-    while hi - lo > 1e-6 * lo:
+    while hi - lo > 2e-5 * lo:
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if ok(mid) else (lo, mid)
     return lo
 
 
-def _confirmed(located: float, at: Any, rising: bool) -> float | None:
+def _confirmed(located: float, at: Any, rising: bool, known: float) -> float | None:
     """``located·(1 ∓ _IN)`` when the certificate holds there and fails at ``located·(1 ± _OUT)``
     (``rising``: certified below, as a gain factor; else certified above, as a damping), else
-    None (the caller then brackets it with the certificate alone)."""
+    None (the caller then brackets it with the certificate alone).  ``known`` is a point already
+    certified (the box corner, factor 1): a design on its boundary returns it without a call."""
     if not (math.isfinite(located) and located > 0):
         return None
     s = -1.0 if rising else 1.0
     inside = located * (1.0 + s * _IN)
-    if not at(inside)[0] or at(located * (1.0 - s * _OUT))[0]:
+    if (inside <= known) if rising else (inside >= known):
+        inside = known
+    elif not at(inside)[0]:
+        return None
+    if at(located * (1.0 - s * _OUT))[0]:
         return None
     return inside

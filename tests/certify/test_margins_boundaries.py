@@ -122,3 +122,18 @@ def test_shipped_davinci_gains_are_certified_with_visible_margins():
     assert certify_design(plants(joint), g, joint.controller).absolutely_stable
     m = design_margins(joint, g)
     assert m.gain_factors["k"] > 1.4 and m.master_damping_percent < -50 and m.slave_damping_percent < -50
+
+
+def test_design_on_its_boundary_has_the_corner_as_margins():
+    """solve's design sits on the 3c boundary of the box's least-damped corner: the margins are
+    that corner and factor 1, found with a few certificates, and true on both sides."""
+    joint = load_problem(REPO / "problems" / "davinci_psm.yaml").joints[0]
+    g = joint_gains(joint).with_(k=872.6906657847953, w0=376.90670818463946)
+    m = design_margins(joint, g)
+    assert m.certified and m.calls <= 8
+    assert (m.master_damping_min, m.slave_damping_min, m.gain_factors) == (0.8, 0.96, {"k": 1.0})
+    assert m.master_damping_percent == pytest.approx(-20.0) and m.extra_delay_samples == 0
+    assert _ok(joint, g, 0.18, 0.8 * (1 + 1e-3), 0.639, 0.96) and not _ok(joint, g, 0.18, 0.8 * (1 - 1e-2), 0.639, 0.96)
+    assert _ok(joint, g, 0.18, 0.8, 0.639, 0.96 * (1 + 1e-3)) and not _ok(joint, g, 0.18, 0.8, 0.639, 0.96 * (1 - 1e-2))
+    assert _ok(joint, g.with_(k=g.k * (1 - 1e-3)), 0.18, 0.8, 0.639, 0.96)
+    assert not _ok(joint, g.with_(k=g.k * (1 + 1e-2)), 0.18, 0.8, 0.639, 0.96)
