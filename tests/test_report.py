@@ -46,7 +46,8 @@ NOMINAL = "robot.uncertainty={damping: 0, mass: 0}"
 
 @pytest.fixture(scope="module")
 def result(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return _solve(tmp_path_factory.mktemp("davinci"), "problems/davinci_psm.yaml", "--set", NOMINAL)
+    return _solve(tmp_path_factory.mktemp("davinci"), "problems/davinci_psm.yaml", "--set", NOMINAL,
+                  "--set", "controller.gains.k=1000")   # the file states 600 N/m (certified over the box)
 
 
 @pytest.fixture(scope="module")
