@@ -74,7 +74,7 @@ def test_sampled_linear_run_is_the_delay_model() -> None:
     p = load_problem(DAVINCI)
     j = p.joints[0]
     env = {"stiffness": 300.0, "damping": 2.0}
-    g = joint_gains(j, m_s_ff=0.05)
+    g = joint_gains(j, k=1000.0, m_s_ff=0.05)          # the file states 600 N/m; the figures below are at 1000
     delayed, continuous = two_port(j, g), TwoPort(nominal_plant(j), g, 0.0)
     assert delayed.tau == pytest.approx(5e-4)
     tr = simulate(p, g, sine(1.0, env, SAMPLED, duration=6.0))

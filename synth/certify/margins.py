@@ -1,7 +1,7 @@
 """How far certified gains are from losing their certificate, in physical units.
 
 For a joint and gains that :func:`synth.certify.joint.certify_design` certifies over the robot
-box, :func:`design_margins` finds by bisection on that same certificate
+box, :func:`design_margins` finds with that same certificate
 
 * the lowest damping of each arm (N·s/m) at which the gains stay certified, the other arm at its
   least-damped value in the box (also as percent below the stated nominal damping);
@@ -185,8 +185,8 @@ def _boundary(f: Any, good: tuple[float, float], bad: tuple[float, float]) -> fl
 
 
 def design_margins(joint: Joint, gains: Gains | None = None, *, locate: bool = True) -> Margins:
-    """Margins of ``gains`` on ``joint`` (see the module docstring), all by bisection on
-    :func:`~synth.certify.joint.certify_design`.
+    """Margins of ``gains`` on ``joint`` (see the module docstring), each decided by
+    :func:`~synth.certify.joint.certify_design` (located boundaries proved, otherwise bisection).
 
     Parameters
     ----------
