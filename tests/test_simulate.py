@@ -156,7 +156,7 @@ def test_experiment_traces_pairs() -> None:
 def test_unstable_gains_show_energy_growth() -> None:
     p = load_problem(DAVINCI)
     j = p.joints[0]
-    stable, unstable = joint_gains(j, m_s_ff=0.05), joint_gains(j, m_s_ff=0.5)
+    stable, unstable = joint_gains(j, k=1000.0, m_s_ff=0.05), joint_gains(j, k=1000.0, m_s_ff=0.5)   # file: 600 N/m
     assert not certify_box(plants(j), unstable, j.controller.tau).absolutely_stable
     assert abs(simulate(p, stable, "rubber-band").metrics["energy_growth_1_per_s"]) < 1e-3   # -9e-5
     grow = simulate(p, unstable, "rubber-band").metrics

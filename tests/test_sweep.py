@@ -161,7 +161,8 @@ def test_values_survive_the_override_text(value):
 def grid_sweep(tmp_path_factory):
     """3 × 2 paper-rules grid with one point whose problem is invalid and some without a design."""
     d = tmp_path_factory.mktemp("grid")
-    return write_sweep(d, {"grid": {"robot.master.damping": [2.0, 0.5, -1.0], "robot.slave.damping": [1.2, 2.4]}})
+    return write_sweep(d, {"set": {"controller.gains.k": 1000.0},     # the file states 600 N/m
+                           "grid": {"robot.master.damping": [2.0, 0.5, -1.0], "robot.slave.damping": [1.2, 2.4]}})
 
 
 def test_local_workers_match_an_in_process_solve_and_keep_failures(grid_sweep, tmp_path):
@@ -177,7 +178,7 @@ def test_local_workers_match_an_in_process_solve_and_keep_failures(grid_sweep, t
               "t_point_s", "t_solve_s", "worker", "run_id", "finished_at"]:
         assert c in on_disk.columns, c
     # point 0 (b_m = 2, b_s = 1.2) equals a direct solve of the same overrides
-    problem = load_problem(PSM, ["robot.master.damping=2.0", "robot.slave.damping=1.2"])
+    problem = load_problem(PSM, ["controller.gains.k=1000.0", "robot.master.damping=2.0", "robot.slave.damping=1.2"])
     ref = solve_joint(problem, problem.joints[0], "paper-rules", False)
     row = df.iloc[0]
     assert row["status"] == "optimal" and bool(row["absolutely_stable"])
