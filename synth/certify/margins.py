@@ -273,7 +273,7 @@ def _controller(g: Gains, joint: Joint, base: int) -> DiscreteController | None:
 
 # -- sampled controllers: the boundary read off the §2b quantities, then proved ------------
 
-_THETA = np.pi * np.logspace(-6.0, 0.0, 3000)
+_THETA = np.pi * np.logspace(-6.0, 0.0, 1500)
 """Log-spaced θ (rad/sample) on which a sampled boundary is first located (then refined)."""
 _IN, _OUT = 5e-4, 4e-3
 """Relative steps inside and outside a located boundary at which the certificate confirms it."""
