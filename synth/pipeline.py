@@ -19,6 +19,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from synth.certify.delays import certify_joint, delayed
 from synth.certify.joint import certify_design, controller_of
 from synth.certify.margins import design_margins
 from synth.certify.verdict import Verdict
@@ -57,9 +58,9 @@ def check_joint(joint: Joint, gains: Gains | None = None, witness: bool = True) 
     Verdict
     """
     g = gains or joint_gains(joint)
-    verdict = certify_design(plants(joint), g, joint.controller)
+    verdict, at = certify_joint(joint, g)      # and each extra sample of robot.uncertainty.delay_samples
     if witness and not verdict.absolutely_stable:
-        w = joint_witness(joint, g, verdict)
+        w = joint_witness(at, g, verdict)
         if w is not None:
             verdict = replace(verdict, witness=w)
     return verdict
@@ -144,7 +145,7 @@ def simulate_witness(joint: Joint, gains: Gains, out_dir: Path, stem: str = "wit
         ``branches`` are simulated too; its simulated growth is the fitted growth of the dominant
         mode (``metrics["dominant_growth_1_per_s"]``), to set against the exact ZOH prediction.
     """
-    verdict = certify_design(plants(joint), gains, joint.controller)
+    verdict, joint = certify_joint(joint, gains)      # joint: at the delay that fails
     entry: dict[str, Any] = {"joint": joint.name, "absolutely_stable": verdict.absolutely_stable}
     if verdict.absolutely_stable:
         return entry | {"status": "absolutely stable, no witness to simulate"}
@@ -229,7 +230,7 @@ def solve(problem: Problem, method: str = "optimize", simulate: bool = True) -> 
 
 
 def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = True,
-                cache: dict[str, Any] | None = None, start: Gains | None = None) -> JointResult:
+                cache: dict[str, Any] | None = None, start: Gains | None = None, details: bool = True) -> JointResult:
     """One joint of :func:`solve`; ``cache`` lets a sweep keep compiled problems between calls
     and ``start`` (method optimize) warm-starts the optimizer from a neighbouring design.
 
@@ -242,6 +243,9 @@ def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = Tr
     cache : dict, optional
     start : Gains, optional
         Warm start of :func:`synth.optimize.search.optimize_joint` (ignored by paper-rules).
+    details : bool
+        False: only the design, its verdict and objective (the re-solves of
+        :mod:`synth.sensitivity`): no baselines, rule limits, delay-model comparison or margins.
 
     Returns
     -------
@@ -257,10 +261,10 @@ def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = Tr
     else:
         from synth.optimize.search import optimize_joint
 
-        out = optimize_joint(joint, cache=cache, start=start)
+        out = optimize_joint(delayed(joint), cache=cache, start=start)   # designed against the extra delay
         gains, status, solver = out.gains, out.status, out.info
     t_solve = time.perf_counter() - t0
-    verdict = certify_design(corner_plants, gains, ctl) if gains is not None else None
+    verdict = certify_joint(joint, gains, corner_plants)[0] if gains is not None else None
     t_check = time.perf_counter() - t0 - t_solve
     reason = None
     if verdict is None or not verdict.absolutely_stable:
@@ -269,10 +273,12 @@ def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = Tr
         if status.has_solution:
             status = Status.NOT_VERIFIED
     ref = gains if gains is not None else joint_gains(joint, start=True)    # baselines share its k, w0, b_c
-    baselines = _baselines(joint, corner_plants, ref)
-    least = _least_damped(corner_plants)    # the same numbers as the whole box, at 1/16 of the bisection cost
-    rules = rule_bounds(least, ref.k, ref.w0, ctl).__dict__
-    comparison = delay_model_comparison(least, ctl, ref.k, ref.w0, rules["exact"])
+    baselines, rules, comparison = (), {}, None
+    if details:
+        baselines = _baselines(joint, corner_plants, ref)
+        least = _least_damped(corner_plants)    # the same numbers as the whole box, at 1/16 of the bisection cost
+        rules = rule_bounds(least, ref.k, ref.w0, ctl).__dict__
+        comparison = delay_model_comparison(least, ctl, ref.k, ref.w0, rules["exact"])
     verified = verdict is not None and verdict.absolutely_stable and gains is not None
     sim = None
     if verified and simulate:
@@ -291,7 +297,7 @@ def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = Tr
         timings_s={"solve": t_solve, "certify": t_check, "total": time.perf_counter() - t0},
         simulation=sim, reason=reason,
         discrete=_discrete_json(gains if gains is not None else ref, joint), delay_model_comparison=comparison,
-        margins=design_margins(joint, gains) if verified else None)
+        margins=design_margins(joint, gains) if verified and details else None)
 
 
 def paper_rules_design(corner_plants: list[Plant], ref: Gains) -> Gains:
@@ -328,7 +334,7 @@ def _least_damped(corner_plants: list[Plant]) -> list[Plant]:
 def _baselines(joint: Joint, corner_plants: list[Plant], ref: Gains) -> tuple[Baseline, ...]:
     designs = {"paper_rules": paper_rules_design(corner_plants, ref),
                "no_feedforward": Gains(k=ref.k, w0=ref.w0, b_c=ref.b_c)}
-    return tuple(Baseline(name, g, objective(joint, g, corner_plants), certify_design(corner_plants, g, joint.controller))
+    return tuple(Baseline(name, g, objective(joint, g, corner_plants), certify_joint(joint, g, corner_plants)[0])
                  for name, g in designs.items())
 
 
