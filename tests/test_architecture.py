@@ -21,7 +21,9 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from helpers import REPO
+
+ROOT = REPO
 PKG = ROOT / "synth"
 MAX_LINES = 450
 
@@ -398,3 +400,4 @@ def f():
                    ("synth.sweep.run", "function-level"), ("synth.console", "function-level"), ("numpy", "module")}
     pkg = {i.target for i in _parse_imports("synth.sim", True, "from .run import simulate\nfrom . import kernel")}
     assert pkg == {"synth.sim.run", "synth.sim.kernel"}
+

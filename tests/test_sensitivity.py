@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
-from pathlib import Path
 
 import pytest
 
@@ -13,8 +12,10 @@ from synth.report.robustness import robustness_blocks
 from synth.sensitivity import CURVE_UNCERTAINTY, Change, _changed, changes, joint_path, timed_analyse
 from synth.spec.load import load_problem
 
-ROOT = Path(__file__).resolve().parents[1]
-PAPER = ROOT / "problems" / "paper_example.yaml"
+from helpers import REPO
+
+
+PAPER = REPO / "problems" / "paper_example.yaml"
 CHEAP = ["objective.points=20"]      # fewer frequency points: the same comparison, faster
 
 

@@ -1,0 +1,49 @@
+"""certify_design, the one dispatch (synth.certify.joint), on the sampled dampers."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import pytest
+
+from synth.certify.checker import certify_box
+from synth.certify.joint import certify_design, controller_of
+from synth.certify.sampled import certify_sampled_box
+from synth.model.controller import DiscreteFilter
+from synth.model.twoport import Gains, Plant
+from synth.spec.load import load_problem
+
+from helpers import REPO
+
+
+DVRK = REPO / "problems" / "davinci_psm.yaml"
+
+
+PLANT = Plant(m_m=0.2, b_m=1.0, m_s=0.71, b_s=1.2)            # docs/theory.md §3, dVRK-like, 1 kHz
+
+
+BC_DESIGN = Gains(k=1234.7, w0=87.97, m_s_ff=0.066, b_c=0.479, b_s_ff=-1.636)
+
+
+def test_b_c_design_filtered_and_backward_difference_dampers() -> None:
+    c = load_problem(DVRK).joints[0].controller
+    v = certify_design([PLANT], BC_DESIGN, c)
+    # with the shipped filtered damper (D = V) the design still fails 3c at Nyquist, min η = -0.226
+    assert not v.absolutely_stable and v.binding == "3c"
+    assert v.min_eta == pytest.approx(-0.226, abs=2e-3)
+    assert v.worst_frequency_rad_s == pytest.approx(math.pi * 1000, rel=1e-9)
+    assert next(x for x in v.conditions if x.name == "3a").value == pytest.approx(0.3616, abs=1e-3)
+    # the backward-difference damper subtracts b_c at Nyquist: 3a itself fails
+    ctrl = controller_of(BC_DESIGN, c)
+    rate = ctrl.rate_hz
+    bd = dataclasses.replace(ctrl, damper=DiscreteFilter((rate, -rate), (1.0,), rate))
+    vb = certify_sampled_box(bd, [(PLANT.b_m, PLANT.b_s)])
+    assert not vb.absolutely_stable and vb.binding == "3a"
+    c3a = next(x for x in vb.conditions if x.name == "3a")
+    assert c3a.value == pytest.approx(PLANT.b_m - K_BC_HALF - BC_DESIGN.b_c, abs=1e-6)
+    # under the delay model the (rounded) design sits on the boundary, η ≈ 1; the sampled loop is far off
+    assert certify_box([PLANT], BC_DESIGN, c.tau).min_eta == pytest.approx(1.0, abs=1e-4)
+
+
+K_BC_HALF = 1234.7 * 1e-3 / 2          # kT/2 of the b_c design at 1 kHz

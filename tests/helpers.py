@@ -1,0 +1,113 @@
+"""Helpers shared by the test modules (import them as ``from helpers import ...``).
+
+``tests/`` is on pytest's ``pythonpath`` (pyproject.toml), so every test module can import this
+file by its plain name.  Fixtures live in ``tests/conftest.py``; the independent reference
+formulas live in ``tests/oracle.py``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from synth.model import Gains
+from synth.model.controller import DiscreteController, DiscreteFilter
+from synth.spec.load import load_problem
+
+
+def _repo() -> Path:
+    """The repository root: the nearest folder above this file that holds ``pyproject.toml``."""
+    here = Path(__file__).resolve().parent
+    for folder in (here, *here.parents):
+        if (folder / "pyproject.toml").is_file():
+            return folder
+    raise RuntimeError(f"no pyproject.toml above {here}")
+
+
+REPO = _repo()
+"""The repository root (where ``cli.py`` and ``pyproject.toml`` live), the cwd of every CLI run."""
+
+PROBLEMS = REPO / "problems"
+"""The shipped problem files."""
+
+FIRST = """name: first
+robot:
+  master: {mass: 0.3, damping: 2.0}
+  slave: {mass: 0.8, damping: 4.0}
+controller:
+  rate_hz: 1000
+  free: [k, w0, m_s_ff]
+  bounds: {k: [200, 2000], w0: [12.566, 314.16], m_s_ff: [0.0, 0.8]}
+environments:
+  - {stiffness: 100.0, damping: 1.0}
+"""
+"""A first problem as a new user writes it: k, w0 and m_s_ff free, no gains stated."""
+
+__all__ = ["REPO", "PROBLEMS", "FIRST", "cli", "problem_joints", "solve_paper_rules", "write_sweep", "paper_plant",
+           "build", "backward_difference", "assert_passive"]
+
+
+def cli(*args: object, timeout: float = 300.0) -> subprocess.CompletedProcess[str]:
+    """Run ``python cli.py ARGS...`` from the repository root and return the completed process.
+
+    ``timeout`` only bounds a hung run; the arguments are passed through ``str``.
+    """
+    return subprocess.run([sys.executable, "cli.py", *map(str, args)], cwd=REPO, capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def problem_joints(name: str, overrides: list[str] | None = None) -> Any:
+    """The joints of the shipped problem ``problems/NAME.yaml`` (with ``--set`` overrides)."""
+    return load_problem(PROBLEMS / f"{name}.yaml", overrides).joints
+
+
+def solve_paper_rules(out: Path, problem: str = "problems/davinci_psm.yaml", *extra: str) -> Path:
+    """``solve --method paper-rules --no-simulate --no-report`` into ``out``; the result.json path."""
+    done = cli("solve", problem, "--method", "paper-rules", "--out", str(out), "--no-simulate", "--no-report", *extra)
+    assert done.returncode == 0, done.stderr
+    return out / "result.json"
+
+
+def write_sweep(tmp_path: Path, body: dict[str, Any], name: str = "sw.yaml") -> Path:
+    """A sweep file over the shipped davinci_psm problem (paper rules) with ``body``'s keys added."""
+    data = {"name": "sw", "base": str(PROBLEMS / "davinci_psm.yaml"), "method": "paper-rules", **body}
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+    return path
+
+
+def paper_plant(rate_hz: float | None = 1000.0, level: float = 1.0, **gains: float) -> dict[str, Any]:
+    """The docs/theory.md worked plant with the paper's gains (k = 10 N/cm, w0 = 12 Hz, m_s_ff = 0.75 m_s)
+    and friction, encoders and a 1 kHz loop added."""
+    g = {"k": 1000.0, "w0": 2 * math.pi * 12, "m_s_ff": 0.75 * 0.7, **gains}
+    ctl: dict[str, Any] = {"gains": g, "friction_compensation": {"level": level}}
+    if rate_hz:
+        ctl["rate_hz"] = rate_hz
+    return {"name": "paper_friction",
+            "robot": {"master": {"mass": 0.2, "damping": 5.0, "coulomb": 0.3, "encoder_resolution": 5e-6},
+                      "slave": {"mass": 0.7, "damping": 25.0, "coulomb": 0.6, "encoder_resolution": 2e-6}},
+            "controller": ctl, "environments": [{"stiffness": 300.0, "damping": 2.0}]}
+
+
+def build(rate: float = 1000.0, **g: float) -> DiscreteController:
+    """The shipped discrete controller of gains ``g`` (w0 = 100 rad/s unless given) at ``rate`` Hz."""
+    return DiscreteController.build(Gains(**{"w0": 100.0, **g}), rate)
+
+
+def backward_difference(ctrl: DiscreteController) -> DiscreteController:
+    """``ctrl`` with its coupling damper acting through a backward difference ``(1 - z⁻¹)/T``."""
+    r = ctrl.rate_hz
+    return dataclasses.replace(ctrl, damper=DiscreteFilter((r, -r), (1.0,), r))
+
+
+def assert_passive(w: dict[str, Any]) -> None:
+    """A witness's hand and environment are mass-damper-springs with finite, non-negative values."""
+    for side in ("hand", "environment"):
+        assert set(w[side]) == {"mass", "damping", "stiffness"}
+        assert all(v >= 0 and math.isfinite(v) for v in w[side].values()), w
