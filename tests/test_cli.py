@@ -22,8 +22,6 @@ import synth
 from synth import files
 from synth.cli import main
 from synth.model.twoport import Gains, Plant
-from synth.model.twoport import Gains
-from synth.spec.load import load_problem
 from synth.spec.load import load_problem
 
 from helpers import FIRST, REPO, assert_passive, cli
@@ -135,9 +133,9 @@ def test_python_tag_is_not_executed(bad_runs: dict[str, tuple[int, str, str]]) -
 # good runs
 
 
-def test_check_exit_codes_and_json(run_cli) -> None:  # type: ignore[no-untyped-def]
-    ok = run_cli("check", EXAMPLE, "--json")
-    bad = run_cli("check", EXAMPLE, "--set", "controller.gains.m_s_ff=0.66", "--json", "--no-witness")
+def test_check_exit_codes_and_json() -> None:
+    ok = cli("check", EXAMPLE, "--json")
+    bad = cli("check", EXAMPLE, "--set", "controller.gains.m_s_ff=0.66", "--json", "--no-witness")
     assert (ok.returncode, bad.returncode) == (0, 1), (ok.stderr, bad.stderr)
     for proc, stable in ((ok, True), (bad, False)):
         data = json.loads(proc.stdout)                              # exactly one JSON document
@@ -151,16 +149,16 @@ def test_check_exit_codes_and_json(run_cli) -> None:  # type: ignore[no-untyped-
     assert json.loads(bad.stdout)["worst_frequency_rad_s"] == pytest.approx(53.2813, rel=1e-4)
 
 
-def test_check_table_exit_codes(run_cli) -> None:  # type: ignore[no-untyped-def]
-    ok = run_cli("check", EXAMPLE)
-    bad = run_cli("check", EXAMPLE, "--set", "controller.gains.m_s_ff=0.66")        # with the witness search
+def test_check_table_exit_codes() -> None:
+    ok = cli("check", EXAMPLE)
+    bad = cli("check", EXAMPLE, "--set", "controller.gains.m_s_ff=0.66")        # with the witness search
     assert (ok.returncode, bad.returncode) == (0, 1), bad.stderr
     assert "absolutely stable" in ok.stdout and "3c fails" in bad.stdout
     assert "Traceback" not in ok.stderr + bad.stderr
 
 
-def test_check_sampled_1khz_binding_3a(run_cli) -> None:  # type: ignore[no-untyped-def]
-    proc = run_cli("check", EXAMPLE, "--set", "controller.rate_hz=1000", "--set", "robot.master.damping=0.4",
+def test_check_sampled_1khz_binding_3a() -> None:
+    proc = cli("check", EXAMPLE, "--set", "controller.rate_hz=1000", "--set", "robot.master.damping=0.4",
                    "--json", "--no-witness")
     assert proc.returncode == 1, proc.stderr
     data = json.loads(proc.stdout)
@@ -172,8 +170,8 @@ def test_check_sampled_1khz_binding_3a(run_cli) -> None:  # type: ignore[no-unty
     assert data["joints"][0]["discrete"]["delay_samples"] == 0
 
 
-def test_solve_paper_rules_json(run_cli, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
-    proc = run_cli("solve", EXAMPLE, "--method", "paper-rules", "--json", "--out", tmp_path,
+def test_solve_paper_rules_json(tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    proc = cli("solve", EXAMPLE, "--method", "paper-rules", "--json", "--out", tmp_path,
                    "--no-simulate", "--no-report")
     assert proc.returncode == 0, proc.stderr
     assert "Traceback" not in proc.stderr

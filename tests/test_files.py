@@ -14,9 +14,7 @@ import numpy as np
 import pytest
 
 from synth import files
-from synth import files
 from synth.errors import InputError
-from synth.spec.load import load_problem
 from synth.spec.load import load_problem
 
 from helpers import REPO, cli

@@ -8,7 +8,6 @@ import pytest
 from synth.errors import InputError
 from synth.pipeline import check_joint
 from synth.spec.load import load_problem
-from synth.spec.load import load_problem
 
 from helpers import REPO, assert_passive
 

@@ -3,6 +3,7 @@
 References, none of which uses synth.certify's polynomials or grids:
 
 * a dense frequency grid evaluating the two-port entries written out again from docs/theory.md §1
+  (tests/oracle.py)
   (10⁶ log-spaced points for the continuous controller; log plus linear points, ~200 per
   ``2π/τ`` ripple period, for the delayed one);
 * Rollett's stability factor K of the same two-port's scattering matrix, in exact rational
@@ -18,15 +19,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from fractions import Fraction
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, event, given, settings
-from hypothesis import strategies as st
+from hypothesis import HealthCheck, assume, event, given, settings, strategies as st
 
 from synth.certify.checker import _tail_start, certify, eta, margins
 from synth.model.twoport import Gains, Plant, TwoPort
+
+from oracle import exact_eta_minus_1, port_resistances_and_product, rollett_k, z_entries
 
 
 NEAR = 1e-6
@@ -77,36 +78,6 @@ def designs(draw: st.DrawFn, delay: bool | None = False, b_s_ff_zero: bool = Fal
 # the dense-grid reference
 
 
-def z_entries(tp: TwoPort, s: np.ndarray, inv_s: np.ndarray) -> tuple[np.ndarray, ...]:
-    """docs/theory.md §1 written out again: ``(z11, z12, z21, z22)`` at ``s = jω`` (``inv_s = 1/s``)."""
-    p, g = tp.plant, tp.gains
-    f1 = 1.0 / (1.0 + s * (1.0 / g.w0))
-    sf2 = s * f1 * f1
-    c = g.k * inv_s + g.b_c
-    d = np.exp(-s * tp.tau) if tp.tau > 0 else 1.0
-    dc = d * c
-    z11 = p.m_m * s + p.b_m + dc
-    z22 = p.m_s * s + p.b_s + dc
-    z12 = d * (g.m_m_ff * sf2 + g.b_m_ff * f1 + c)
-    z21 = d * (g.m_s_ff * sf2 + g.b_s_ff * f1 + c)
-    return z11, z12, z21, z22
-
-
-def port_resistances_and_product(tp: TwoPort, s: np.ndarray, inv_s: np.ndarray) -> tuple[np.ndarray, ...]:
-    """``(Re z11, Re z22, z12 z21)`` from the same entries, without forming the (pure
-    imaginary) mass terms of z11, z22 on the 10⁶-point grid."""
-    p, g = tp.plant, tp.gains
-    f1 = 1.0 / (1.0 + s * (1.0 / g.w0))
-    sf2 = s * f1 * f1
-    c = g.k * inv_s + g.b_c
-    d = np.exp(-s * tp.tau) if tp.tau > 0 else 1.0
-    re_dc = (d * c).real if tp.tau > 0 else np.full(s.shape, g.b_c)
-    prod = (g.m_m_ff * sf2 + g.b_m_ff * f1 + c) * (g.m_s_ff * sf2 + g.b_s_ff * f1 + c)
-    if tp.tau > 0:
-        prod *= d * d
-    return p.b_m + re_dc, p.b_s + re_dc, prod
-
-
 @dataclass(frozen=True)
 class Reference:
     """What a dense grid says about a design."""
@@ -130,7 +101,7 @@ def reference(tp: TwoPort, w: np.ndarray, s: np.ndarray, inv_s: np.ndarray, chun
     r_lo, r_at, nu_dc = math.inf, 0, math.nan
     with np.errstate(divide="ignore", invalid="ignore"):
         for i in range(0, w.size, chunk):
-            r11, r22, p = port_resistances_and_product(tp, s[i:i + chunk], inv_s[i:i + chunk])
+            r11, r22, p = port_resistances_and_product(tp.plant, tp.gains, s[i:i + chunk], tp.tau, inv_s[i:i + chunk])
             rr = np.minimum(r11, r22)
             j = int(np.argmin(rr))
             if rr[j] < r_lo:
@@ -166,78 +137,6 @@ def delay_grid(tp: TwoPort) -> np.ndarray:
 
 # --------------------------------------------------------------------------------------------
 # exact rational arithmetic
-
-
-class Cx:
-    """A complex number with exact rational parts (just what the references below need)."""
-
-    __slots__ = ("re", "im")
-
-    def __init__(self, re: Fraction | float, im: Fraction | float = 0) -> None:
-        self.re, self.im = Fraction(re), Fraction(im)
-
-    def __add__(self, o: "Cx") -> "Cx":
-        return Cx(self.re + o.re, self.im + o.im)
-
-    def __sub__(self, o: "Cx") -> "Cx":
-        return Cx(self.re - o.re, self.im - o.im)
-
-    def __mul__(self, o: "Cx") -> "Cx":
-        return Cx(self.re * o.re - self.im * o.im, self.re * o.im + self.im * o.re)
-
-    def __truediv__(self, o: "Cx") -> "Cx":
-        d = o.abs2()
-        return Cx((self.re * o.re + self.im * o.im) / d, (self.im * o.re - self.re * o.im) / d)
-
-    def abs2(self) -> Fraction:
-        return self.re * self.re + self.im * self.im
-
-
-def exact_entries(tp: TwoPort, w: float) -> tuple[Cx, Cx, Cx, Cx]:
-    """The continuous controller's entries at ``jω`` in exact arithmetic (inputs taken as exact)."""
-    p, g = tp.plant, tp.gains
-    s, one = Cx(0, w), Cx(1)
-    f1 = one / (one + s / Cx(g.w0))
-    f2 = f1 * f1
-    c = Cx(g.k) / s + Cx(g.b_c)
-    z11 = Cx(p.m_m) * s + Cx(p.b_m) + c
-    z22 = Cx(p.m_s) * s + Cx(p.b_s) + c
-    z12 = Cx(g.m_m_ff) * s * f2 + Cx(g.b_m_ff) * f1 + c
-    z21 = Cx(g.m_s_ff) * s * f2 + Cx(g.b_s_ff) * f1 + c
-    return z11, z12, z21, z22
-
-
-def exact_eta_minus_1(tp: TwoPort, w: float) -> float:
-    """η - 1 with Q formed exactly; the one square root (|p|) rounded once."""
-    z11, z12, z21, z22 = exact_entries(tp, w)
-    a = 2 * z11.re * z22.re
-    p = z12 * z21
-    q = a * a - 2 * a * p.re - p.im * p.im
-    ap = math.sqrt(float(p.abs2()))
-    return float(q) / (ap * (float(a - p.re) + ap))
-
-
-def rollett_k(z: tuple[complex, complex, complex, complex], z01: float, z02: float) -> float:
-    """Rollett's K of the scattering matrix of ``Z`` with port reference impedances z01, z02.
-
-    ``S = R^{-1/2} (Z - R)(Z + R)^{-1} R^{1/2}``, ``R = diag(z01, z02)``,
-    ``K = (1 - |S11|² - |S22|² + |Δ|²) / (2 |S12 S21|)``; all exact but the final square root.
-    """
-    z11, z12, z21, z22 = (Cx(v.real, v.imag) for v in z)
-    r1, r2 = Cx(z01), Cx(z02)
-    a11, a12, a21, a22 = z11 + r1, z12, z21, z22 + r2          # Z + R
-    det = a11 * a22 - a12 * a21
-    i11, i12, i21, i22 = a22 / det, Cx(0) - a12 / det, Cx(0) - a21 / det, a11 / det
-    b11, b12, b21, b22 = z11 - r1, z12, z21, z22 - r2          # Z - R
-    m11 = b11 * i11 + b12 * i21
-    m12 = b11 * i12 + b12 * i22
-    m21 = b21 * i11 + b22 * i21
-    m22 = b21 * i12 + b22 * i22
-    # the R^{±1/2} similarity scales S12 by sqrt(z02/z01) and S21 by its inverse: |S12 S21| and
-    # the diagonal are unchanged, so K needs only M = (Z - R)(Z + R)^{-1}
-    delta = m11 * m22 - m12 * m21
-    num = 1 - m11.abs2() - m22.abs2() + delta.abs2()
-    return float(num) / (2 * math.sqrt(float((m12 * m21).abs2())))
 
 
 def _kind(v, ref: Reference) -> str:  # type: ignore[no-untyped-def]
@@ -299,7 +198,7 @@ def test_grid_certificate_agrees_with_dense_grid(tp: TwoPort) -> None:
 def test_eta_is_rollett_k_of_the_scattering_matrix(tp: TwoPort, log_w: list[float]) -> None:
     w = np.array([10.0 ** e for e in log_w])
     e = eta(tp, w)
-    z = z_entries(tp, 1j * w, 1.0 / (1j * w))
+    z = z_entries(tp.plant, tp.gains, 1j * w, tp.tau, 1.0 / (1j * w))
     for i, wi in enumerate(w):
         zi = tuple(complex(c[i]) for c in z)
         scale = max(1.0, abs(e[i]))
@@ -322,7 +221,7 @@ def test_stable_designs_have_eta_tending_to_one_from_above(tp: TwoPort) -> None:
     assert np.all(eta(tp, W_LOW) >= 1.0)
     assert np.all(em1 > 0)                                   # strictly above 1, not a round-off 0
     assert np.all(np.diff(em1) > 0) and em1[0] < 1e-10       # and falling to 1 as ω → 0
-    exact = np.array([exact_eta_minus_1(tp, float(w)) for w in W_LOW[::2]])
+    exact = np.array([exact_eta_minus_1(tp.plant, tp.gains, float(w)) for w in W_LOW[::2]])
     assert em1[::2] == pytest.approx(exact, rel=1e-9)
     assert v.dc_margin >= 0
 
@@ -335,7 +234,7 @@ def test_naive_eta_loses_the_low_frequency_side() -> None:
     p = z12 * z21
     a = 2 * z11.real * z22.real
     naive = (a - p.real) / np.abs(p) - 1
-    exact = np.array([exact_eta_minus_1(tp, float(w)) for w in W_LOW])
+    exact = np.array([exact_eta_minus_1(tp.plant, tp.gains, float(w)) for w in W_LOW])
     assert np.all(exact > 0)
     assert np.any(naive <= 0)                                 # "η = 1" or below: the sign is lost
     assert np.max(np.abs(naive / exact - 1)) > 0.5            # so a 1e-9 comparison would catch it

@@ -12,11 +12,12 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, event, given, settings
-from hypothesis import strategies as st
+from hypothesis import HealthCheck, event, given, settings, strategies as st
 
 from synth.certify.sampled import CERTIFICATE_CLASS, certify_sampled, certify_sampled_box, dense_theta_min, sampled_margins
 from synth.model.controller import DiscreteController, DiscreteFilter
+
+from oracle import sampled_reference
 
 
 B_M, B_S, RATE = 1.0, 1.2, 1000.0          # dVRK-like dampings, N·s/m, at 1 kHz
@@ -27,21 +28,6 @@ def ctl(rate: float = RATE, delay: int = 0, **gains: float) -> DiscreteControlle
     g = dict(k=0.0, w0=110.139, m_m_ff=0.0, b_m_ff=0.0, m_s_ff=0.0, b_s_ff=0.0, b_c=0.0)
     g.update(gains)
     return DiscreteController.build(SimpleNamespace(**g), rate, delay)
-
-
-def reference(ctrl: DiscreteController, b_m: float, b_s: float, theta: np.ndarray):
-    """``(Re Z11, Re Z22, Q, η - 1)`` straight from §2b: λ = T²/(4 sin²(θ/2)), factor 1 - e^{-jθ}."""
-    T = 1.0 / ctrl.rate_hz
-    k11, k12, k21 = ctrl.k_entries(theta)
-    lam = T * T / (4.0 * np.sin(theta / 2) ** 2)
-    one = -np.expm1(-1j * theta)       # 1 - e^{-jθ} without cancellation at small θ
-    re11 = b_m - (lam / T) * (k11 * one).real
-    re22 = b_s - (lam / T) * (k11 * one).real
-    p = lam ** 2 * k12 * k21 * one ** 2 / T ** 2
-    a = 2 * re11 * re22
-    q = a * a - 2 * a * p.real - p.imag ** 2
-    eta_m1 = q / (np.abs(p) * (a - p.real + np.abs(p)))
-    return re11, re22, q, eta_m1
 
 
 def cond(v, name: str):
@@ -56,7 +42,7 @@ def test_margins_match_the_definition():
     c = ctl(k=900.0, m_s_ff=0.004, b_s_ff=0.3, m_m_ff=0.002, b_c=0.1, delay=2)
     th = np.pi * np.logspace(-5, 0, 400)
     r11, r22, mu, m = sampled_margins(c, B_M, B_S, th)
-    e11, e22, q, em = reference(c, B_M, B_S, th)
+    e11, e22, q, em = sampled_reference(c, B_M, B_S, th)
     np.testing.assert_allclose(r11, e11, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(r22, e22, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(m, em, rtol=1e-7, atol=1e-14)
@@ -70,7 +56,7 @@ def test_backward_difference_damper_3a_is_colgate_schenkel(side):
     base = ctl(k=k, b_c=b_c)
     c = dataclasses.replace(base, damper=DiscreteFilter((RATE, -RATE), (1.0,), RATE))
     th = np.linspace(0.01, np.pi, 50)
-    e11 = reference(c, 1.0, 1.0, th)[0]
+    e11 = sampled_reference(c, 1.0, 1.0, th)[0]
     np.testing.assert_allclose(e11, 1.0 - k / (2 * RATE) + b_c * np.cos(th), rtol=1e-12)
     b_m = (k / (2 * RATE) + b_c) * (1 + side * 1e-6)
     v = certify_sampled(c, b_m, 50.0)
@@ -132,7 +118,7 @@ def test_eta_tends_to_one_from_above_at_dc():
     v = certify_sampled(c, B_M, B_S)
     assert v.absolutely_stable and v.dc_margin > 0
     th = c.w0 / RATE * np.logspace(-6, -2, 30)
-    _, _, q, em = reference(c, B_M, B_S, th)
+    _, _, q, em = sampled_reference(c, B_M, B_S, th)
     assert np.all(q > 0) and np.all(em > 0)
     assert np.all(np.diff(em) > 0)                  # increasing away from DC: η → 1⁺ as θ → 0
     assert em[0] < 1e-9
@@ -197,7 +183,7 @@ def test_exact_agrees_with_dense_reference(design):
     if ref_stable:
         # reference min η: interior grid local minima and θ = π (the DC limit 1 is excluded)
         th = np.pi * np.logspace(-6, 0, 20_000)
-        em = reference(c, b_m, b_s, th)[3]
+        em = sampled_reference(c, b_m, b_s, th)[3]
         inner = np.flatnonzero((em[1:-1] <= em[:-2]) & (em[1:-1] <= em[2:])) + 1
         lowest_inner = float(em[inner].min()) if inner.size else 0.0   # none: the DC limit η = 1
         ref_eta = 1.0 + min(lowest_inner, float(em[-1]))

@@ -15,6 +15,7 @@ from synth.certify.zoh import Termination, closed_loop_matrix, dominant
 from synth.model.controller import DiscreteController
 
 from helpers import backward_difference, build
+from oracle import sampled_margin
 
 
 RATE = 1000.0
@@ -22,21 +23,11 @@ DVRK = (0.2, 1.0, 0.71, 1.2)          # m_m, b_m, m_s, b_s
 
 
 def dense_margin(ctrl: DiscreteController, b_m: float, b_s: float, n: int = 20000) -> tuple[float, float]:
-    """The §2b criterion on a dense θ grid, written here from ``k_entries``: (margin, worst θ).
+    """The §2b criterion on a dense θ grid (tests/oracle.py): (margin, worst θ).
 
     margin = min over θ of min(Re Z11/b_m, Re Z22/b_s, Q/(a² + |P|²)); ≥ 0 means stable.
     """
-    th = np.linspace(math.pi / n, math.pi, n)
-    k11, k12, k21 = ctrl.k_entries(th)
-    c = 0.5 * ctrl.period * (1 + 1j / np.tan(th / 2))
-    r11 = b_m - (c * k11).real
-    r22 = b_s - (c * k11).real
-    p = c * c * k12 * k21
-    a = 2 * r11 * r22
-    q = a * a - 2 * a * p.real - p.imag ** 2
-    m = np.minimum.reduce([r11 / b_m, r22 / b_s, q / (a * a + np.abs(p) ** 2)])
-    i = int(np.argmin(m))
-    return float(m[i]), float(th[i])
+    return sampled_margin(ctrl, b_m, b_s, np.linspace(math.pi / n, math.pi, n))
 
 
 def clearly_stable(ctrl: DiscreteController, b_m: float, b_s: float) -> bool:
@@ -47,14 +38,7 @@ def clearly_stable(ctrl: DiscreteController, b_m: float, b_s: float) -> bool:
 
 
 def _away(ctrl: DiscreteController, b_m: float, b_s: float) -> float:
-    th = np.linspace(0.05, math.pi, 20000)
-    k11, k12, k21 = ctrl.k_entries(th)
-    c = 0.5 * ctrl.period * (1 + 1j / np.tan(th / 2))
-    r11, r22 = b_m - (c * k11).real, b_s - (c * k11).real
-    p = c * c * k12 * k21
-    a = 2 * r11 * r22
-    q = a * a - 2 * a * p.real - p.imag ** 2
-    return float(np.min(np.minimum.reduce([r11 / b_m, r22 / b_s, q / (a * a + np.abs(p) ** 2)])))
+    return sampled_margin(ctrl, b_m, b_s, np.linspace(0.05, math.pi, 20000))[0]
 
 
 # ------------------------------------------------------------------------------------------

@@ -18,7 +18,7 @@ from synth.certify.witness import Termination, characteristic, closed_loop_poles
 from synth.model.twoport import Gains, Plant, TwoPort
 
 from helpers import assert_passive
-from oracle import char_poly
+from oracle import char_poly, z_entries
 
 
 PLANT = Plant(m_m=0.2, b_m=5.0, m_s=0.7, b_s=25.0)
@@ -32,13 +32,7 @@ def gains(m_s_ff: float, **kw: float) -> Gains:
 def true_delta(plant: Plant, g: Gains, tau: float, hand: dict[str, float], env: dict[str, float],
                s: complex) -> tuple[complex, float]:
     """Δ(s) with exp(-sτ), written out from docs/theory.md §1, and the size of its two terms."""
-    d = np.exp(-s * tau)
-    f1, f2 = 1 / (1 + s / g.w0), 1 / (1 + s / g.w0) ** 2
-    c = g.k / s + g.b_c
-    z11 = plant.m_m * s + plant.b_m + d * c
-    z22 = plant.m_s * s + plant.b_s + d * c
-    z12 = d * (g.m_m_ff * s * f2 + g.b_m_ff * f1 + c)
-    z21 = d * (g.m_s_ff * s * f2 + g.b_s_ff * f1 + c)
+    z11, z12, z21, z22 = (complex(z) for z in z_entries(plant, g, s, tau))
     zh = hand["mass"] * s + hand["damping"] + hand["stiffness"] / s
     ze = env["mass"] * s + env["damping"] + env["stiffness"] / s
     t1, t2 = (z11 + zh) * (z22 + ze), z12 * z21

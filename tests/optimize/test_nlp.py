@@ -8,8 +8,7 @@ import pytest
 
 from synth.model.objective import objective
 from synth.model.twoport import Gains, plants
-from synth.optimize import nlp
-from synth.optimize import nlp as nlpmod
+from synth.optimize import nlp, nlp as nlpmod
 from synth.optimize.data import constraint_grid, design_data, padded
 from synth.optimize.status import Status
 

@@ -24,6 +24,7 @@ from synth.optimize.status import Status
 from synth.spec.load import load_problem
 
 from helpers import REPO, problem_joints
+from oracle import sampled_reference
 
 
 PROBLEMS = REPO / "problems"
@@ -175,15 +176,11 @@ def test_robust_mean_objective_is_the_mean_over_corners() -> None:
 
 def _sampled_rows(j, g: Gains, b_m: float, b_s: float, theta: np.ndarray) -> tuple[np.ndarray, ...]:
     """(Re Z11, Re Z22, Q/a²) of the exact sampled criterion (docs/theory.md §2b) of the
-    controller that runs, from its own K entries."""
+    controller that runs, from its own K entries (tests/oracle.py)."""
     from synth.certify.joint import controller_of
 
-    k11, k12, k21 = controller_of(g, j.controller).k_entries(theta)
-    c = (0.5 / j.controller.rate_hz) * (1.0 + 1j / np.tan(theta / 2))
-    r11, r22 = b_m - (c * k11).real, b_s - (c * k11).real
-    a = 2 * r11 * r22
-    p = c * c * k12 * k21
-    return r11, r22, (a * a - 2 * a * p.real - p.imag ** 2) / (a * a)
+    r11, r22, q, _ = sampled_reference(controller_of(g, j.controller), b_m, b_s, theta)
+    return r11, r22, q / (2 * r11 * r22) ** 2
 
 
 def test_required_margin_holds_on_a_fine_grid() -> None:

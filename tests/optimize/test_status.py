@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 
-from synth.optimize import convex as cvx
-from synth.optimize import nlp as nlpmod
+from synth.optimize import convex as cvx, nlp as nlpmod
 from synth.optimize.status import Status
 
 

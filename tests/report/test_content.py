@@ -14,6 +14,7 @@ import math
 import subprocess
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -22,6 +23,7 @@ from synth.model.controller import acceleration_filter, velocity_filter
 from synth.report import write_report
 
 from helpers import REPO
+from oracle import z_entries
 
 
 PROBLEM = REPO / "problems" / "davinci_psm.yaml"
@@ -72,12 +74,7 @@ def test_transparency_matches_the_model(result: Path, reports: dict[str, Path]) 
     tau = 0.5e-3
     w = 2 * np.pi * np.logspace(np.log10(0.1), np.log10(5.0), 50)
     s = 1j * w
-    d = np.exp(-s * tau)
-    f1 = 1 / (1 + s / g["w0"])
-    c = g["k"] / s + g["b_c"]
-    z11, z22 = m_m * s + b_m + d * c, m_s * s + b_s + d * c
-    z12 = d * (g["m_m_ff"] * s * f1 ** 2 + g["b_m_ff"] * f1 + c)
-    z21 = d * (g["m_s_ff"] * s * f1 ** 2 + g["b_s_ff"] * f1 + c)
+    z11, z12, z21, z22 = z_entries(SimpleNamespace(m_m=m_m, b_m=b_m, m_s=m_s, b_s=b_s), SimpleNamespace(**g), s, tau)
     rows = rep["joints"][0]["transparency"]
     assert [r["environment"] for r in rows] == ["soft tissue", "tissue", "firm tissue"]
     for r, e in zip(rows, joint.environments):

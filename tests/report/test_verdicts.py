@@ -10,7 +10,7 @@ import pytest
 
 from synth.report import verdicts as V
 
-from helpers import REPO
+from helpers import REPO, cli
 
 
 PAPER = str(REPO / "problems" / "paper_example.yaml")
@@ -96,9 +96,9 @@ def test_transparency_verdict_far_and_transparent() -> None:
 # end to end: solve prints them, the report shows them ----------------------------------------------------------
 
 @pytest.fixture(scope="module")
-def solved(tmp_path_factory: pytest.TempPathFactory, run_cli):  # type: ignore[no-untyped-def]
+def solved(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
     out = tmp_path_factory.mktemp("honest")
-    done = run_cli("solve", PAPER, "--no-sensitivity", "--out", out, "--set", "controller.bounds.k=[200, 900]", timeout=300)
+    done = cli("solve", PAPER, "--no-sensitivity", "--out", out, "--set", "controller.bounds.k=[200, 900]", timeout=300)
     assert done.returncode == 0, done.stderr
     return out, " ".join(done.stdout.split())
 

@@ -10,8 +10,7 @@ import pytest
 
 from synth import files
 from synth.errors import InputError
-from synth.spec.load import bounds_notes, load_problem, require_free_for_solve, require_gains_for_check
-from synth.spec.load import load_problem, problem_digest
+from synth.spec.load import bounds_notes, load_problem, problem_digest, require_free_for_solve, require_gains_for_check
 
 from helpers import FIRST, REPO, cli
 

@@ -14,8 +14,6 @@ from synth import files
 from synth.errors import InputError
 from synth.model.twoport import joint_gains, nominal_plant, plants
 from synth.spec.load import load_problem
-from synth.spec.load import load_problem
-from synth.spec.load import load_problem
 from synth.spec.problem import GAIN_NAMES, default_bounds, gain_bounds
 
 from helpers import FIRST, REPO

@@ -9,7 +9,6 @@ import synth
 from synth.errors import InputError
 from synth.sim.run import simulate
 from synth.spec.load import load_problem
-from synth.spec.load import load_problem
 from synth.spec.scenario import parse_scenario
 
 from helpers import REPO

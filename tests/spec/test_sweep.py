@@ -9,13 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from hypothesis import given, settings
-from hypothesis import strategies as st
+from hypothesis import given, settings, strategies as st
 
 from synth.errors import InputError
 from synth.files import yaml_text as format_value
 from synth.spec.load import load_problem
-from synth.spec.sweep import load_sweep
 from synth.spec.sweep import load_sweep, point_key
 
 from helpers import REPO, write_sweep
