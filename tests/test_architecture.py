@@ -6,6 +6,10 @@ module-level, inside functions, and under ``if TYPE_CHECKING:`` (a type-only imp
 dependency a reader has to follow).  On top of the stage order there must be no import cycle
 between modules at all, not even inside one package.
 
+The tests mirror the modules: every ``tests/**/test_*.py`` is named after an existing module
+(``tests/<package>/test_<module>[_<topic>].py``), and ``tests/oracle.py``, the tests' independent
+reference, imports nothing of synth's model, certify or optimize code.
+
 Modules are discovered by walking ``synth/`` on disk and parsed with :mod:`ast` (nothing is
 imported), so the test keeps working as modules are split further; only the stage order below is
 written down.
@@ -401,3 +405,106 @@ def f():
     pkg = {i.target for i in _parse_imports("synth.sim", True, "from .run import simulate\nfrom . import kernel")}
     assert pkg == {"synth.sim.run", "synth.sim.kernel"}
 
+
+# --------------------------------------------------------------------------------------------
+# the tests mirror the modules (docs/architecture.md, "Tests and benchmarks")
+
+TESTS = ROOT / "tests"
+WHOLE_PACKAGE_TESTS = ("test_architecture.py", "test_docstrings.py")   # about all of synth: at the top
+ORACLE = TESTS / "oracle.py"
+ORACLE_MUST_NOT_IMPORT = ("synth.model", "synth.certify", "synth.optimize")
+ORACLE_HELPERS = ("helpers", "conftest")   # they import synth.model: the oracle must not lean on them
+
+
+def _test_target(parts: tuple[str, ...], modules: dict[str, tuple[Path, bool]]) -> str | None:
+    """The synth module a test file is named after, or ``None`` if its path fits no module.
+
+    ``("certify", "test_checker_errata.py")`` -> ``synth.certify.checker`` (the tests of
+    ``synth/<pkg>/<module>.py`` are ``tests/<pkg>/test_<module>[_<topic>].py``), and
+    ``("test_cli_errors.py",)`` -> ``synth.cli`` (root modules: ``tests/test_<module>[_<topic>].py``).
+    The longest matching module wins (``test_sampled_witness`` is ``sampled_witness``'s).
+    """
+    if not 1 <= len(parts) <= 2 or not parts[-1].startswith("test_") or not parts[-1].endswith(".py"):
+        return None
+    name = parts[-1][len("test_"):-len(".py")]
+    package = "synth." + parts[0] if len(parts) == 2 else "synth"
+    leaves = [m.rpartition(".")[2] for m, (_, is_pkg) in modules.items()
+              if not is_pkg and m.rpartition(".")[0] == package]
+    hits = [leaf for leaf in leaves if name == leaf or name.startswith(leaf + "_")]
+    return f"{package}.{max(hits, key=len)}" if hits else None
+
+
+def test_test_files_are_named_after_their_module() -> None:
+    """Every tests/**/test_*.py is tests/<pkg>/test_<module>[_topic].py of an existing module."""
+    bad = []
+    for path in sorted(TESTS.rglob("test_*.py")):
+        parts = path.relative_to(TESTS).parts
+        if parts in ((n,) for n in WHOLE_PACKAGE_TESTS):
+            continue
+        if _test_target(parts, MODULES) is None:
+            bad.append(f"tests/{'/'.join(parts)}")
+    assert not bad, ("test files not named after a module (tests/<package>/test_<module>[_<topic>].py for "
+                     "synth/<package>/<module>.py, tests/test_<module>[_<topic>].py for synth/<module>.py):\n  "
+                     + "\n  ".join(bad))
+
+
+@pytest.mark.parametrize("parts, expected", [
+    (("certify", "test_checker_errata.py"), "synth.certify.checker"),
+    (("certify", "test_sampled_witness.py"), "synth.certify.sampled_witness"),
+    (("certify", "test_sampled.py"), "synth.certify.sampled"),
+    (("sim", "test_run.py"), "synth.sim.run"),
+    (("sweep", "test_run.py"), "synth.sweep.run"),
+    (("test_cli_hostile.py",), "synth.cli"),
+    (("test_pipeline_sampled.py",), "synth.pipeline"),
+    (("test_optimize.py",), None),                    # a package, not a module: tests/optimize/test_<module>.py
+    (("test_sampled_sim.py",), None),                 # no synth/sampled_sim.py
+    (("model", "test_checker.py"), None),             # checker is certify's, not model's
+    (("certify", "test_checkers.py"), None),          # a topic needs its underscore
+    (("nopackage", "test_run.py"), None),
+    (("certify", "deeper", "test_checker.py"), None),
+    (("certify", "checker_test.py"), None),
+])
+def test_test_target_rule(parts: tuple[str, ...], expected: str | None) -> None:
+    """The naming rule accepts the mirrored names and refuses misplaced ones."""
+    assert _test_target(parts, MODULES) == expected
+
+
+def _oracle_violations(source: str) -> list[str]:
+    """Imports in ``source`` of synth's model/certify/optimize code or of the helpers that import it."""
+    bad = []
+    for node in ast.walk(ast.parse(source)):
+        names: list[str] = []
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and not node.level:
+            names = [node.module or ""] + [f"{node.module}.{a.name}" for a in node.names]
+        elif (isinstance(node, ast.Call) and node.args and isinstance(node.args[0], ast.Constant)
+              and isinstance(node.args[0].value, str)
+              and (getattr(node.func, "attr", None) or getattr(node.func, "id", None)) in ("import_module", "__import__")):
+            names = [node.args[0].value]
+        for name in names:
+            if (any(name == p or name.startswith(p + ".") for p in ORACLE_MUST_NOT_IMPORT)
+                    or name.split(".")[0] in ORACLE_HELPERS):
+                bad.append(f"line {node.lineno}: {name}")
+                break
+    return bad
+
+
+def test_oracle_is_independent_of_synth() -> None:
+    """tests/oracle.py, the tests' reference, imports nothing of synth.model/certify/optimize."""
+    bad = _oracle_violations(ORACLE.read_text(encoding="utf-8"))
+    assert not bad, "tests/oracle.py must be written from docs/theory.md, not from synth:\n  " + "\n  ".join(bad)
+
+
+@pytest.mark.parametrize("source, found", [
+    ("import numpy as np\nfrom scipy.optimize import brentq\nimport synth.units\n", False),
+    ("from synth.model.twoport import TwoPort\n", True),
+    ("import synth.certify.checker as c\n", True),
+    ("from synth import optimize\n", True),
+    ("def f():\n    from synth.certify import sampled\n", True),
+    ("import importlib\nimportlib.import_module('synth.model.controller')\n", True),
+    ("from helpers import build\n", True),
+])
+def test_oracle_import_check(source: str, found: bool) -> None:
+    """The oracle check finds forbidden imports wherever they are, and passes plain ones."""
+    assert bool(_oracle_violations(source)) is found

@@ -159,7 +159,7 @@ def test_check_table_exit_codes() -> None:
 
 def test_check_sampled_1khz_binding_3a() -> None:
     proc = cli("check", EXAMPLE, "--set", "controller.rate_hz=1000", "--set", "robot.master.damping=0.4",
-                   "--json", "--no-witness")
+               "--json", "--no-witness")
     assert proc.returncode == 1, proc.stderr
     data = json.loads(proc.stdout)
     # the exact sampled criterion (docs/theory.md §2b): Re Z11 = b_m - kT/2 = 0.4 - 0.5 at every θ
@@ -170,9 +170,9 @@ def test_check_sampled_1khz_binding_3a() -> None:
     assert data["joints"][0]["discrete"]["delay_samples"] == 0
 
 
-def test_solve_paper_rules_json(tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+def test_solve_paper_rules_json(tmp_path: Path) -> None:
     proc = cli("solve", EXAMPLE, "--method", "paper-rules", "--json", "--out", tmp_path,
-                   "--no-simulate", "--no-report")
+               "--no-simulate", "--no-report")
     assert proc.returncode == 0, proc.stderr
     assert "Traceback" not in proc.stderr
     data = json.loads(proc.stdout)                                  # one object, nothing else on stdout
