@@ -18,9 +18,12 @@ def grid_sweep(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return write_sweep(d, {"grid": {"robot.master.damping": [2.0, 0.5, -1.0], "robot.slave.damping": [1.2, 2.4]}})
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def cluster() -> Iterator[Any]:
-    """A real two-process Dask cluster on 127.0.0.1, shared by the tests that need one."""
+    """A real two-process Dask cluster on 127.0.0.1 for the tests of one module.
+
+    Module scope, not session: the cluster's scheduler runs in this process, and it is shut down
+    before the tests of other modules run."""
     import distributed  # a declared test dependency: missing is a failure, not a skip
 
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
