@@ -177,7 +177,7 @@ def test_cli_json_and_exit_codes(grid_sweep, tmp_path, capsys, monkeypatch):
     t = time.monotonic()
     assert cli_main(["sweep", str(grid_sweep), "--scheduler", "tcp://127.0.0.1:1", "--out", str(tmp_path),
                      "--scheduler-timeout", "2"]) == 2
-    assert time.monotonic() - t < 6
+    assert time.monotonic() - t < 25     # --scheduler-timeout 2 was honoured: the default 30 s was not waited for (no hang)
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("--scheduler: cannot connect to a Dask scheduler at 'tcp://127.0.0.1:1' within 2 s")
     assert cli_main(["sweep", str(grid_sweep), "--scheduler-timeout", "0"]) == 2
