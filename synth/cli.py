@@ -382,8 +382,11 @@ def _cmd_report(args: argparse.Namespace) -> int:
     from synth.errors import InputError
     from synth.report import write_report
 
-    if not args.result.is_file():
+    if not args.result.exists():
         raise InputError(f"{args.result}: no such result file (run synth solve first)")
+    if not args.result.is_file():  # /dev/zero, a FIFO, a folder: refused before anything reads it
+        raise InputError(f"{args.result}: is not a regular file (a folder, device or FIFO), "
+                         "expected the result.json written by synth solve")
     out = args.out or args.result.with_name(f"report.{args.format}")
     passes = write_report(args.result, args.format, out)
     sys.stdout.write(f"wrote {out}\n")

@@ -1,7 +1,7 @@
 """Every file operation of synth, in one place: reading text and YAML, writing atomically,
 hashing, recording versions and making values JSON-safe.
 
-* Reading: :func:`read_text_file` (bounded, one :class:`~synth.errors.InputError` sentence for
+* Reading: :func:`read_bytes_file` and :func:`read_text_file` (bounded, one :class:`~synth.errors.InputError` sentence for
   every way a file can be wrong), :func:`load_yaml` (a ``yaml.SafeLoader`` that also reads
   ``1e3`` as a number) and :func:`read_yaml` (both together); :func:`yaml_text` writes a value
   as YAML text that :func:`load_yaml` reads back exactly.
@@ -34,14 +34,14 @@ import yaml
 
 from synth.errors import InputError
 
-__all__ = ["MAX_INPUT_BYTES", "SOLVE_PACKAGES", "atomic_target", "jsonable", "load_yaml", "read_text_file", "read_yaml", "sha256",
+__all__ = ["MAX_INPUT_BYTES", "SOLVE_PACKAGES", "atomic_target", "jsonable", "load_yaml", "read_bytes_file", "read_text_file", "read_yaml", "sha256",
            "versions", "write_bytes_atomic", "write_json_atomic", "yaml_text"]
 
 SOLVE_PACKAGES: tuple[str, ...] = ("synth", "numpy", "scipy", "casadi", "cvxpy", "clarabel", "pydantic")
 """The packages whose versions ``result.json`` records."""
 
 MAX_INPUT_BYTES = 1 << 20
-"""Largest problem, sweep or result file synth reads (1 MiB), checked before parsing."""
+"""Largest input file synth reads (1 MiB: problem, sweep, result.json, recorded trajectory), checked before parsing."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -87,29 +87,32 @@ def load_yaml(text: str) -> Any:
     return yaml.load(text, Loader=_SafeLoader)  # noqa: S506 - a SafeLoader subclass
 
 
-def read_text_file(path: Path, expected: str, missing: str = "no such file") -> str:
-    """The UTF-8 text of ``path``, or an :class:`InputError` sentence saying what is wrong.
+def read_bytes_file(path: Path, expected: str, missing: str = "no such file") -> bytes:
+    """The bytes of ``path`` (at most :data:`MAX_INPUT_BYTES`), or an :class:`InputError` sentence.
+
+    Every input file synth reads goes through here (problems, sweeps, result.json, recorded
+    trajectories): the size is checked before reading and the read itself is bounded.
 
     Parameters
     ----------
     path : Path
         The file to read.
     expected : str
-        What the file should be, for the sentence (``"a problem YAML file"``).
+        What the file should be, for the sentence (``"a trajectory file"``).
     missing : str
         The sentence's end when the path does not exist.
 
     Returns
     -------
-    str
-        The whole text.
+    bytes
+        The whole content.
 
     Raises
     ------
     InputError
         Missing, a directory, not a regular file (a device such as ``/dev/zero``, a FIFO, a
-        socket: refused before reading), larger than :data:`MAX_INPUT_BYTES`, unreadable, not
-        UTF-8 or holding NUL bytes.
+        socket: refused before reading), larger than :data:`MAX_INPUT_BYTES` or unreadable;
+        the sentence starts with the path.
     """
     path = Path(path)
     try:
@@ -132,6 +135,35 @@ def read_text_file(path: Path, expected: str, missing: str = "no such file") -> 
         raise InputError(f"{path}: cannot be read ({exc.strerror})") from None
     if len(data) > MAX_INPUT_BYTES:  # grew after stat
         raise InputError(f"{path}: is over {MAX_INPUT_BYTES} bytes, {limit}")
+    return data
+
+
+def read_text_file(path: Path, expected: str, missing: str = "no such file") -> str:
+    """The UTF-8 text of ``path``, or an :class:`InputError` sentence saying what is wrong.
+
+    Parameters
+    ----------
+    path : Path
+        The file to read.
+    expected : str
+        What the file should be, for the sentence (``"a problem YAML file"``).
+    missing : str
+        The sentence's end when the path does not exist.
+
+    Returns
+    -------
+    str
+        The whole text.
+
+    Raises
+    ------
+    InputError
+        Missing, a directory, not a regular file (a device such as ``/dev/zero``, a FIFO, a
+        socket: refused before reading), larger than :data:`MAX_INPUT_BYTES`, unreadable, not
+        UTF-8 or holding NUL bytes (:func:`read_bytes_file`, then the decoding).
+    """
+    path = Path(path)
+    data = read_bytes_file(path, expected, missing)
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError:

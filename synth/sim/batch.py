@@ -3,12 +3,20 @@
 For each joint and scenario, :func:`simulate_problem` writes to ``out_dir``: ``<stem>.npz`` (the
 run as specified), ``<stem>.uncompensated.npz``, ``<stem>.png`` (positions and forces over
 time) and ``<stem>.comparison.png`` (the paper's Fig. 4 / Fig. 5 comparison), where ``<stem>``
-is the scenario name (``<joint>.<scenario>`` for several joints).  With ``witness`` and an
-unstable design, :func:`witness_run` adds ``<joint>.witness`` files showing the oscillation grow.
+is the scenario name (``<joint>.<scenario>`` for several joints).
+
+The files of a call are ONE set: they are written into a temporary sibling folder
+``out_dir/.tmp-XXXX/`` and moved into ``out_dir`` only when every run is done (with SIGINT and
+SIGTERM blocked for those few renames), so an interrupted or failed ``simulate`` leaves the
+previous files as they were and never a half-written trace or figure.
 """
 
 from __future__ import annotations
 
+import os
+import shutil
+import signal
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -43,6 +51,34 @@ def simulate_problem(problem: Problem, gains: Any, scenario: str | None, out_dir
         scenario, compensated, metrics, info, metrics_uncompensated`` and its file paths.  Values
         may be numpy scalars or non-finite floats: clean them before writing JSON.
     """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=".tmp-", dir=out_dir))
+    try:
+        runs = _simulate_into(problem, gains, scenario, tmp)
+        _move_set(tmp, out_dir)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    for r in runs:  # the paths where the files now are
+        for key in ("trace", "figure", "trace_uncompensated", "comparison"):
+            if key in r:
+                r[key] = str(out_dir / Path(r[key]).name)
+    return {"problem": problem.name, "out": str(out_dir), "runs": runs}
+
+
+def _move_set(tmp: Path, out_dir: Path) -> None:
+    """Move every file of ``tmp`` into ``out_dir`` (os.replace each), SIGINT and SIGTERM held meanwhile."""
+    blocked = {signal.SIGINT, signal.SIGTERM}
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, blocked)
+    try:
+        for f in sorted(tmp.iterdir()):
+            os.replace(f, out_dir / f.name)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def _simulate_into(problem: Problem, gains: Any, scenario: str | None, out_dir: Path) -> list[dict[str, Any]]:
+    """The runs of :func:`simulate_problem`, their files written to ``out_dir``."""
     joints = list(problem.joints or [])
     several = len(joints) > 1
     runs: list[dict[str, Any]] = []
@@ -65,4 +101,4 @@ def simulate_problem(problem: Problem, gains: Any, scenario: str | None, out_dir
                          "metrics": trace.metrics, "info": trace.info,
                          "metrics_uncompensated": pair["uncompensated"].metrics if spec.compensation else None,
                          **{k: str(v) for k, v in files.items()}})
-    return {"problem": problem.name, "out": str(out_dir), "runs": runs}
+    return runs

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from synth.errors import InputError
+from synth.files import read_text_file
 from synth.model.twoport import Gains, joint_gains
 from synth.spec.problem import Joint, Problem
 from synth.spec.scenario import EXPERIMENTS, ScenarioSpec, builtin, parse_scenario
@@ -85,11 +86,13 @@ def resolve_gains(gains: Any, joint: Joint, only_joint: bool = True) -> Gains:
 
 def _gains_from_result(path: Path, joint: Joint, only_joint: bool) -> Gains:
     """The verified gains of ``joint`` in the result.json at ``path``."""
-    if not path.is_file():
-        raise InputError(f"--gains {path}: no such result file (run synth solve first)")
+    try:  # the one bounded reader (synth.files): a regular file of at most 1 MiB
+        text = read_text_file(path, "a result.json written by synth solve", "no such result file (run synth solve first)")
+    except InputError as exc:
+        raise InputError(f"--gains {exc}") from None
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        data = json.loads(text)
+    except json.JSONDecodeError:
         raise InputError(f"--gains {path}: not a result.json file (cannot parse JSON)") from None
     joints = data.get("joints") if isinstance(data, dict) else None
     if not isinstance(joints, list) or not joints:

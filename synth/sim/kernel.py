@@ -33,7 +33,7 @@ import math
 
 import numpy as np
 
-__all__ = ["COLUMNS", "COMPILED", "N_COLUMNS", "N_INPUTS", "N_OUTPUTS", "expm", "loop"]
+__all__ = ["CHUNK_STEPS", "COLUMNS", "COMPILED", "N_COLUMNS", "N_INPUTS", "N_OUTPUTS", "expm", "loop", "segment"]
 
 # input vector u of every step
 U_VD, U_FC_M, U_FC_S, U_FN_M, U_FN_S, U_E_M, U_E_S, U_ONE = range(8)
@@ -61,72 +61,79 @@ def _quant(x: float, q: float) -> float:
     return q * math.floor(x / q + 0.5)
 
 
-def _loop(ad, bd, y, lo, hi, xd, vd, x0, n_sub, sampled, delay, ctrl, fr, ca, cb, cc, cd, xi0, out):  # pragma: no cover - compiled
-    """Run ``out.shape[0]`` plant steps, writing one row of :data:`COLUMNS` per step.
+CHUNK_STEPS = 1 << 16
+"""Plant steps per compiled call of :func:`loop`: between two calls Python runs its signal handlers,
+so Ctrl-C or SIGTERM stops even a 2·10⁷-step run within a fraction of a second (a chunk is
+about 0.1 s of work; the calls cost nothing measurable, see bench/bench_simulate.py)."""
+
+_N_SCALARS = 11  # carried between chunks: hm, hs, ff_m, ff_s, fh_m, fh_s, fcm, fcs, em, es, tick
+
+
+def _start(x0, xi0, delay, ctrl):
+    """The carried state of a run before its first step: ``(x, xi, ring_m, ring_s, scalars)``.
 
     Parameters
     ----------
-    ad : ndarray, shape (3, n, n)
-        Exact step matrix ``e^{A h}`` of each environment mode (0 free, 1 upper, 2 lower).
-    bd : ndarray, shape (3, n, 8)
-        Input matrix of each mode; inputs ``[v_d, f_cm, f_cs, -(f_fm + g_m), -(f_fs + g_s), e_m, e_s, 1]``
-        (controller forces after the delay, friction and gravity, quantisation errors, a one).
-    y : ndarray, shape (3, 6, n + 8)
-        Output map ``[C D]`` of each mode onto ``f_h, f_e, f_cm, f_cs, a_m, a_s`` (N, m/s²).
-    lo, hi : float
-        Mode 1 when ``x_s > hi``, mode 2 when ``x_s < lo``, else mode 0.
-    xd, vd : (n_steps + 1,)
-        Intended position at each step start and its slope over the step.
     x0 : (n,)
-    n_sub : int
-        Plant steps per controller tick.
-    sampled : bool
-    delay : int
-        Whole controller samples ``d`` by which the friction compensator and gravity forces are
-        held back (the linear forces carry their ``z^-d`` in ``ca … cd``).
-    ctrl : (14,)
-        ``k, b_c, m_m_ff, b_m_ff, m_s_ff, b_s_ff, T, q_m, q_s, ghat_m, ghat_s, g_m, g_s, h``.
-    fr : (8,)
-        Plant Dahl ``f_C, sigma`` of master and slave, then the compensator's.
-    ca, cb, cc, cd : (nc, nc), (nc, 2), (2, nc), (2, 2)
-        The discrete controller ``ξ⁺ = A ξ + B y``, ``[f_cm, f_cs] = C ξ + D y`` of
-        :meth:`synth.model.controller.DiscreteController.state_space` (sampled mode only).
+        Initial plant state.
     xi0 : (nc,)
-        Its initial state.
-    out : (n_steps, 15)
+        Initial controller state.
+    delay : int
+        Whole controller samples of delay (the length of the delay rings is ``delay + 1``).
+    ctrl : (14,)
+        As in :func:`_segment`; its encoder steps give the previous tick's readings.
+
+    Returns
+    -------
+    tuple of ndarray
+        Fresh arrays that :func:`_segment` updates in place.
+    """
+    s = np.zeros(_N_SCALARS)
+    x = np.array(x0, dtype=np.float64)
+    s[0] = _quant(x[0], ctrl[7])    # encoder readings of the previous tick
+    s[1] = _quant(x[2], ctrl[8])
+    return (x, np.array(xi0, dtype=np.float64), np.zeros(delay + 1), np.zeros(delay + 1), s)
+
+
+def _segment(ad, bd, y, lo, hi, xd, vd, n_sub, sampled, ctrl, fr, ca, cb, cc, cd, out, j0, j1,
+             x_state, xi_state, ring_m_state, ring_s_state, s):  # pragma: no cover - compiled
+    """Run plant steps ``j0 … j1 - 1``, writing row ``j`` of ``out`` for each; the state carries over.
+
+    Parameters
+    ----------
+    ad, bd, y, lo, hi, xd, vd, n_sub, sampled, ctrl, fr, ca, cb, cc, cd, out
+        As in :func:`_loop`.
+    j0, j1 : int
+        The steps of this chunk (``j % n_sub == 0`` is a controller tick: chunks may split anywhere).
+    x_state, xi_state, ring_m_state, ring_s_state, s : ndarray
+        The carried state of :func:`_start`: plant and controller states, the delay rings of the
+        compensator forces and the scalars ``hm, hs, ff_m, ff_s, fh_m, fh_s, fcm, fcs, em, es,
+        tick``; updated in place (the loop works on local copies, which the compiler knows
+        alias nothing: as fast as one uninterrupted loop).
 
     Returns
     -------
     int
-        Steps completed (fewer than requested when the state diverged).
+        ``j1``, or the number of steps done when the state diverged (then ``out`` ends there).
     """
-    n_steps = out.shape[0]
-    n = x0.shape[0]
-    nc = xi0.shape[0]
-    x = x0.copy()
+    x = x_state.copy()
+    xi = xi_state.copy()
+    ring_m = ring_m_state.copy()
+    ring_s = ring_s_state.copy()
+    n = x.shape[0]
+    nc = xi.shape[0]
     xn = np.zeros(n)
-    xi = xi0.copy()
     xin = np.zeros(nc)
     u = np.zeros(8)
     u[7] = 1.0
     yv = np.zeros(6)
     q_m, q_s, gh_m, gh_s, g_m, g_s, h = ctrl[7], ctrl[8], ctrl[9], ctrl[10], ctrl[11], ctrl[12], ctrl[13]
-    hm = _quant(x[0], q_m)    # encoder readings of the previous tick
-    hs = _quant(x[2], q_s)
-    ff_m = 0.0
-    ff_s = 0.0
-    fh_m = 0.0
-    fh_s = 0.0
-    fcm = 0.0
-    fcs = 0.0
-    em = 0.0
-    es = 0.0
-    ring_len = delay + 1
-    ring_m = np.zeros(ring_len)
-    ring_s = np.zeros(ring_len)
-    tick = 0
-    done = n_steps
-    for j in range(n_steps):
+    hm, hs, ff_m, ff_s, fh_m, fh_s = s[0], s[1], s[2], s[3], s[4], s[5]
+    fcm, fcs, em, es = s[6], s[7], s[8], s[9]
+    tick = int(s[10])
+    ring_len = ring_m.shape[0]
+    done = j1
+    for j in range(j0, j1):
         if j % n_sub == 0:  # controller tick
             xmq = _quant(x[0], q_m)
             xsq = _quant(x[2], q_s)
@@ -216,7 +223,68 @@ def _loop(ad, bd, y, lo, hi, xd, vd, x0, n_sub, sampled, delay, ctrl, fr, ca, cb
         if bad:
             done = j + 1
             break
+    s[0], s[1], s[2], s[3], s[4], s[5] = hm, hs, ff_m, ff_s, fh_m, fh_s
+    s[6], s[7], s[8], s[9] = fcm, fcs, em, es
+    s[10] = tick
+    x_state[:] = x
+    xi_state[:] = xi
+    ring_m_state[:] = ring_m
+    ring_s_state[:] = ring_s
     return done
+
+
+def _run(segment, ad, bd, y, lo, hi, xd, vd, x0, n_sub, sampled, delay, ctrl, fr, ca, cb, cc, cd, xi0, out):
+    """:func:`_loop` with ``segment`` (compiled or not) called on chunks of :data:`CHUNK_STEPS` steps."""
+    n_steps = out.shape[0]
+    state = _start(x0, xi0, delay, ctrl)
+    for j0 in range(0, n_steps, CHUNK_STEPS):
+        j1 = min(n_steps, j0 + CHUNK_STEPS)
+        done = segment(ad, bd, y, lo, hi, xd, vd, n_sub, sampled, ctrl, fr, ca, cb, cc, cd, out, j0, j1, *state)
+        if done < j1:
+            return done
+    return n_steps
+
+
+def _loop(ad, bd, y, lo, hi, xd, vd, x0, n_sub, sampled, delay, ctrl, fr, ca, cb, cc, cd, xi0, out):
+    """Run ``out.shape[0]`` plant steps, writing one row of :data:`COLUMNS` per step.
+
+    Parameters
+    ----------
+    ad : ndarray, shape (3, n, n)
+        Exact step matrix ``e^{A h}`` of each environment mode (0 free, 1 upper, 2 lower).
+    bd : ndarray, shape (3, n, 8)
+        Input matrix of each mode; inputs ``[v_d, f_cm, f_cs, -(f_fm + g_m), -(f_fs + g_s), e_m, e_s, 1]``
+        (controller forces after the delay, friction and gravity, quantisation errors, a one).
+    y : ndarray, shape (3, 6, n + 8)
+        Output map ``[C D]`` of each mode onto ``f_h, f_e, f_cm, f_cs, a_m, a_s`` (N, m/s²).
+    lo, hi : float
+        Mode 1 when ``x_s > hi``, mode 2 when ``x_s < lo``, else mode 0.
+    xd, vd : (n_steps + 1,)
+        Intended position at each step start and its slope over the step.
+    x0 : (n,)
+    n_sub : int
+        Plant steps per controller tick.
+    sampled : bool
+    delay : int
+        Whole controller samples ``d`` by which the friction compensator and gravity forces are
+        held back (the linear forces carry their ``z^-d`` in ``ca … cd``).
+    ctrl : (14,)
+        ``k, b_c, m_m_ff, b_m_ff, m_s_ff, b_s_ff, T, q_m, q_s, ghat_m, ghat_s, g_m, g_s, h``.
+    fr : (8,)
+        Plant Dahl ``f_C, sigma`` of master and slave, then the compensator's.
+    ca, cb, cc, cd : (nc, nc), (nc, 2), (2, nc), (2, 2)
+        The discrete controller ``ξ⁺ = A ξ + B y``, ``[f_cm, f_cs] = C ξ + D y`` of
+        :meth:`synth.model.controller.DiscreteController.state_space` (sampled mode only).
+    xi0 : (nc,)
+        Its initial state.
+    out : (n_steps, 15)
+
+    Returns
+    -------
+    int
+        Steps completed (fewer than requested when the state diverged).
+    """
+    return _run(_segment, ad, bd, y, lo, hi, xd, vd, x0, n_sub, sampled, delay, ctrl, fr, ca, cb, cc, cd, xi0, out)
 
 
 def _expm(m):  # pragma: no cover - compiled
@@ -280,11 +348,27 @@ try:  # numba compiles the loop; without it the same code runs as Python
 
     _dahl = numba.njit(cache=True, inline="always")(_dahl)
     _quant = numba.njit(cache=True, inline="always")(_quant)
-    loop = numba.njit(cache=True, nogil=True)(_loop)
+    segment = numba.njit(cache=True, nogil=True)(_segment)
     expm = numba.njit(cache=True, nogil=True)(_expm)
     COMPILED = True
 except ImportError:  # pragma: no cover - numba is a declared dependency
     from scipy.linalg import expm  # noqa: F401
 
-    loop = _loop
+    segment = _segment
     COMPILED = False
+
+
+def loop(ad, bd, y, lo, hi, xd, vd, x0, n_sub, sampled, delay, ctrl, fr, ca, cb, cc, cd, xi0, out):
+    """:func:`_loop` with the compiled :func:`_segment`, in chunks of :data:`CHUNK_STEPS` (interruptible).
+
+    Parameters
+    ----------
+    ad, bd, y, lo, hi, xd, vd, x0, n_sub, sampled, delay, ctrl, fr, ca, cb, cc, cd, xi0, out
+        As in :func:`_loop`.
+
+    Returns
+    -------
+    int
+        Steps completed (fewer than requested when the state diverged).
+    """
+    return _run(segment, ad, bd, y, lo, hi, xd, vd, x0, n_sub, sampled, delay, ctrl, fr, ca, cb, cc, cd, xi0, out)

@@ -90,9 +90,12 @@ def run(joint: Joint, gains: Gains, spec: ScenarioSpec,
     xd = intended_motion(spec.operator, t)
     vd = np.diff(xd) / h
     x0 = ki.initial_state(spec, float(xd[0]))
-    out = np.full((n_steps, K.N_COLUMNS), np.nan)
+    # np.empty, not np.full: the kernel fills the rows chunk by chunk, so a run of 10⁷ steps does
+    # not spend seconds touching a GB of memory in one uninterruptible call before it starts
+    out = np.empty((n_steps, K.N_COLUMNS))
     done = K.loop(ki.ad, ki.bd, ki.y, ki.lo, ki.hi, xd, vd, x0, ki.n_sub, ki.sampled, ki.delay, ki.ctrl, ki.fr,
                   ki.ctl_a, ki.ctl_b, ki.ctl_c, ki.ctl_d, ki.xi0, out)
+    out[done:] = np.nan  # the steps after a divergence
     cols = {name: out[:, i] for i, name in enumerate(K.COLUMNS)}
     # the kernel holds ẋ_d at its slope over each step; report f_h and v_d with the
     # instantaneous intended velocity at the sample time (central difference)

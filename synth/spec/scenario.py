@@ -19,7 +19,7 @@ Motions (``operator.motion``): ``sine`` (``offset + amplitude·sin(2π f t + pha
 faded in over ``ramp_in_s``), ``ramp``
 (from ``offset`` to ``offset + amplitude`` in ``ramp_s`` starting at ``start_s``), ``steps``
 (through ``levels`` every ``period_s``, each change a ramp of ``rise_s``), ``file`` (a CSV or
-``.npy`` of two columns ``t, x_d``, linearly interpolated and held at its ends) and ``hold``
+``.npy`` of two columns ``t, x_d``, at most 1 MiB, linearly interpolated and held at its ends) and ``hold``
 (``x_d = offset``).
 
 Environments (``environment``): ``none``; a linear ``{stiffness, damping, mass, position}``
@@ -34,6 +34,7 @@ got -1``.
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -41,6 +42,7 @@ import numpy as np
 from numpy.typing import NDArray
 from pydantic import Field, PrivateAttr, ValidationError
 
+from synth import files
 from synth.errors import InputError
 from synth.spec.fields import Finite, NonNeg, PlainName, Positive, StrictModel, error_sentence, format_value
 
@@ -348,20 +350,23 @@ def load_trajectory(op: File, where: str) -> tuple[NDArray[np.float64], NDArray[
     Raises
     ------
     InputError
-        A missing or unreadable file, a wrong shape, non-finite values or unordered times.
+        A missing or unreadable file, not a regular file (``/dev/zero``, a FIFO), larger than
+        :data:`synth.files.MAX_INPUT_BYTES`, a wrong shape, non-finite values or unordered times.
     """
     path = Path(op.path)
-    if not path.is_file():
-        raise InputError(f"{where}: no such trajectory file {op.path!r}")
-    try:
+    what = "a trajectory file (CSV of t, x_d, or .npy of shape (n, 2))"
+    try:  # the one bounded reader: a regular file of at most files.MAX_INPUT_BYTES, checked before reading
+        data = files.read_bytes_file(path, what, "no such trajectory file")
         if path.suffix == ".npy":
-            arr = np.load(path, allow_pickle=False)
+            arr = np.load(io.BytesIO(data), allow_pickle=False)
         else:
-            arr = np.genfromtxt(path, delimiter=",", comments="#", dtype=float)
+            arr = np.genfromtxt(io.StringIO(data.decode("utf-8")), delimiter=",", comments="#", dtype=float)
             if arr.ndim == 2 and np.isnan(arr[0]).all():
                 arr = arr[1:]  # a header line
-    except (OSError, ValueError) as exc:
-        raise InputError(f"{where}: cannot read trajectory file {op.path!r} ({exc})") from None
+    except InputError as exc:
+        raise InputError(f"{where}: {exc}") from None
+    except (OSError, ValueError, EOFError) as exc:  # UnicodeDecodeError is a ValueError
+        raise InputError(f"{where}: cannot read trajectory file {op.path!r} ({str(exc)[:120]})") from None
     arr = np.asarray(arr, dtype=float)
     if arr.ndim != 2 or arr.shape[1] < 2 or arr.shape[0] < 2:
         raise InputError(f"{where}: trajectory file {op.path!r} must have two columns t, x_d and at least 2 rows, "

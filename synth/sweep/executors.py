@@ -104,7 +104,18 @@ class _Local:
         return any(isinstance(e, BrokenProcessPool) for e in excs)
 
     def close(self, cancel: bool = False) -> None:
-        self.pool.shutdown(wait=not cancel, cancel_futures=cancel)
+        if not cancel:
+            self.pool.shutdown(wait=True)
+            return
+        # cancel (an interrupt, or a broken pool): the points in flight are not saved, so their
+        # workers are stopped now — waiting for them would hold Ctrl-C or SIGTERM for a whole solve
+        procs = list((getattr(self.pool, "_processes", None) or {}).values())
+        self.pool.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:
+            if proc.is_alive():
+                proc.terminate()
+        for proc in procs:
+            proc.join(timeout=1.0)
 
 
 class _Dask:
