@@ -101,8 +101,8 @@ def _segment(ad, bd, y, lo, hi, xd, vd, n_sub, sampled, ctrl, fr, ca, cb, cc, cd
 
     Parameters
     ----------
-    ad, bd, y, lo, hi, xd, vd, n_sub, sampled, ctrl, fr, ca, cb, cc, cd, out
-        As in :func:`_loop`.
+    ad, bd, y, lo, hi, xd, vd, n_sub, sampled, ctrl, fr, ca, cb, cc, cd, out : ndarray, float, int or bool
+        As in :func:`_loop` (``out`` is written in place).
     j0, j1 : int
         The steps of this chunk (``j % n_sub == 0`` is a controller tick: chunks may split anywhere).
     x_state, xi_state, ring_m_state, ring_s_state, s : ndarray
@@ -363,8 +363,8 @@ def loop(ad, bd, y, lo, hi, xd, vd, x0, n_sub, sampled, delay, ctrl, fr, ca, cb,
 
     Parameters
     ----------
-    ad, bd, y, lo, hi, xd, vd, x0, n_sub, sampled, delay, ctrl, fr, ca, cb, cc, cd, xi0, out
-        As in :func:`_loop`.
+    ad, bd, y, lo, hi, xd, vd, x0, n_sub, sampled, delay, ctrl, fr, ca, cb, cc, cd, xi0, out : ndarray, float, int or bool
+        As in :func:`_loop` (``out`` is written in place).
 
     Returns
     -------

@@ -355,6 +355,8 @@ def load_trajectory(op: File, where: str) -> tuple[NDArray[np.float64], NDArray[
     """
     path = Path(op.path)
     what = "a trajectory file (CSV of t, x_d, or .npy of shape (n, 2))"
+    if not path.exists():
+        raise InputError(f"{where}: no such trajectory file {op.path!r}")
     try:  # the one bounded reader: a regular file of at most files.MAX_INPUT_BYTES, checked before reading
         data = files.read_bytes_file(path, what, "no such trajectory file")
         if path.suffix == ".npy":
