@@ -312,7 +312,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
     problem = load_problem(args.problem, args.sets)
     from synth.files import jsonable
-    from synth.sim.batch import simulate_problem
+    from synth.sim.batch import moved, one_set, simulate_problem
 
     out_dir = args.out or Path("results") / problem.name
     data = simulate_problem(problem, args.gains, args.scenario, out_dir)
@@ -322,8 +322,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         from synth.sim.inputs import resolve_gains
 
         several = len(problem.joints) > 1
-        data["witness"] = [simulate_witness(j, resolve_gains(args.gains, j, only_joint=not several), out_dir,
-                                            f"{j.name}.witness" if several else "witness") for j in problem.joints]
+        with one_set(out_dir) as tmp:   # complete or absent, like the scenario runs
+            data["witness"] = [simulate_witness(j, resolve_gains(args.gains, j, only_joint=not several), tmp,
+                                                f"{j.name}.witness" if several else "witness") for j in problem.joints]
+        data["witness"] = [moved(w, out_dir) for w in data["witness"]]
     if args.json:
         _print_json(jsonable(data))
     else:

@@ -8,17 +8,19 @@ is the scenario name (``<joint>.<scenario>`` for several joints).
 The files of a call are ONE set: they are written into a temporary sibling folder
 ``out_dir/.tmp-XXXX/`` and moved into ``out_dir`` only when every run is done (with SIGINT and
 SIGTERM blocked for those few renames), so an interrupted or failed ``simulate`` leaves the
-previous files as they were and never a half-written trace or figure.
+previous files as they were and never a half-written trace or figure (``simulate --witness``
+writes its witness files through the same :func:`one_set`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import signal
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 from synth.model.twoport import Gains
 from synth.sim.figures import experiment_figure, trace_figure
@@ -26,7 +28,7 @@ from synth.sim.inputs import resolve_gains, resolve_scenario, scenario_names
 from synth.sim.run import run
 from synth.spec.problem import Joint, Problem
 
-__all__ = ["simulate_problem"]
+__all__ = ["moved", "one_set", "simulate_problem"]
 
 
 def simulate_problem(problem: Problem, gains: Any, scenario: str | None, out_dir: Path,
@@ -52,18 +54,56 @@ def simulate_problem(problem: Problem, gains: Any, scenario: str | None, out_dir
         may be numpy scalars or non-finite floats: clean them before writing JSON.
     """
     out_dir = Path(out_dir)
+    with one_set(out_dir) as tmp:
+        runs = _simulate_into(problem, gains, scenario, tmp)
+    for r in runs:  # the paths where the files now are
+        moved(r, out_dir)
+    return {"problem": problem.name, "out": str(out_dir), "runs": runs}
+
+
+@contextlib.contextmanager
+def one_set(out_dir: Path) -> Iterator[Path]:
+    """A temporary folder ``out_dir/.tmp-XXXX/`` whose files move into ``out_dir`` when the block ends cleanly.
+
+    Parameters
+    ----------
+    out_dir : Path
+        The output folder (created if missing).
+
+    Yields
+    ------
+    Path
+        Where to write; removed with whatever it holds if the block raises (an interrupt, an
+        error), so ``out_dir`` keeps the previous files as they were.
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=".tmp-", dir=out_dir))
     try:
-        runs = _simulate_into(problem, gains, scenario, tmp)
+        yield tmp
         _move_set(tmp, out_dir)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    for r in runs:  # the paths where the files now are
-        for key in ("trace", "figure", "trace_uncompensated", "comparison"):
-            if key in r:
-                r[key] = str(out_dir / Path(r[key]).name)
-    return {"problem": problem.name, "out": str(out_dir), "runs": runs}
+
+
+def moved(entry: dict[str, Any], out_dir: Path) -> dict[str, Any]:
+    """``entry`` with its file paths (``trace``, ``figure``, …) pointing into ``out_dir`` (after :func:`one_set`).
+
+    Parameters
+    ----------
+    entry : dict
+        A run's (or a witness's) record; changed in place.
+    out_dir : Path
+        The folder the files were moved to.
+
+    Returns
+    -------
+    dict
+        ``entry``.
+    """
+    for key in ("trace", "figure", "trace_uncompensated", "comparison"):
+        if entry.get(key):
+            entry[key] = str(out_dir / Path(entry[key]).name)
+    return entry
 
 
 def _move_set(tmp: Path, out_dir: Path) -> None:
