@@ -17,6 +17,8 @@ import shutil
 import signal
 import sys
 import tempfile
+import threading
+import time
 from pathlib import Path
 from typing import Any, Callable
 
@@ -104,6 +106,7 @@ def main(argv: list[str] | None = None) -> int:
 
     command: Callable[[argparse.Namespace], int] = COMMANDS[args.verb]
     old_term = _on_sigterm_interrupt()
+    stop_watchdog = _start_watchdog()
     try:
         return command(args)
     except InputError as exc:
@@ -117,6 +120,7 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.write("interrupted\n")
         return EXIT_INTERRUPTED
     finally:
+        stop_watchdog()
         if old_term is not None:
             signal.signal(signal.SIGTERM, old_term)
 
@@ -126,17 +130,53 @@ def _raise_interrupt(signum: int, frame: Any) -> None:
 
 
 def _on_sigterm_interrupt() -> Any:
-    """Make SIGTERM raise KeyboardInterrupt like SIGINT does; the previous handler (None off the main thread).
+    """Make SIGTERM raise KeyboardInterrupt like SIGINT (same clean-up); the previous handler, or None.
 
-    Python runs the handler between bytecodes and from C code that checks for signals (CasADi
-    does so in IPOPT's iterations and returns ``NonIpopt_Exception_Thrown``, which
-    :mod:`synth.optimize.nlp` turns back into KeyboardInterrupt), so a ``kill`` stops every
-    verb as promptly as Ctrl-C and through the same clean-up.
+    (IPOPT's iterations check signals: CasADi returns ``NonIpopt_Exception_Thrown``, re-raised by synth.optimize.nlp.)
     """
     try:
         return signal.signal(signal.SIGTERM, _raise_interrupt)
     except ValueError:  # not the main thread
         return None
+
+
+def _start_watchdog() -> Callable[[], None]:
+    """The last resort behind SIGINT and SIGTERM: exit 130 when the main thread cannot see the signal.
+
+    Python runs handlers only between bytecodes, so a long C++ call that releases the GIL
+    (``casadi.nlpsol`` building IPOPT's derivatives: ~13 s for the PSM problem under load) would
+    hold Ctrl-C.  The C handler also writes the signal number to a wake-up pipe; a thread reads it
+    and watches the main thread's frame: if it moves within 1.2 s, the KeyboardInterrupt clean-up
+    runs; if not, ``interrupted`` and ``os._exit(130)``.  Outputs are renamed into place with both
+    signals blocked, so at worst a ``.tmp-*`` folder is left.  Returns the function that removes it.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+    r, w = os.pipe()
+    os.set_blocking(w, False)
+    previous, main_id = signal.set_wakeup_fd(w, warn_on_full_buffer=False), threading.main_thread().ident
+
+    def where() -> tuple[int, int] | None:
+        frame = sys._current_frames().get(main_id)  # type: ignore[arg-type]
+        return None if frame is None else (id(frame), frame.f_lasti)
+
+    def watch() -> None:
+        while (data := os.read(r, 64)) and 0 not in data:   # a zero byte: stop
+            if {int(signal.SIGINT), int(signal.SIGTERM)} & set(data):
+                first, deadline = where(), time.monotonic() + 1.2
+                while time.monotonic() < deadline and where() == first:  # moved: Python raises KeyboardInterrupt
+                    time.sleep(0.05)
+                if where() == first:
+                    os.write(2, b"interrupted\n")
+                    os._exit(EXIT_INTERRUPTED)
+        os.close(r)
+
+    def stop() -> None:
+        signal.set_wakeup_fd(previous)
+        os.write(w, b"\0"), os.close(w)
+
+    threading.Thread(target=watch, daemon=True, name="synth-interrupt-watchdog").start()
+    return stop
 
 
 # ----------------------------------------------------------------------------------------------
@@ -315,8 +355,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from synth.sim.batch import moved, one_set, simulate_problem
 
     out_dir = args.out or Path("results") / problem.name
-    data = simulate_problem(problem, args.gains, args.scenario, out_dir)
-    data["witness"] = None
+    data = simulate_problem(problem, args.gains, args.scenario, out_dir) | {"witness": None}
     if args.witness:
         from synth.pipeline import simulate_witness
         from synth.sim.inputs import resolve_gains
@@ -384,11 +423,9 @@ def _cmd_report(args: argparse.Namespace) -> int:
     from synth.errors import InputError
     from synth.report import write_report
 
-    if not args.result.exists():
-        raise InputError(f"{args.result}: no such result file (run synth solve first)")
     if not args.result.is_file():  # /dev/zero, a FIFO, a folder: refused before anything reads it
-        raise InputError(f"{args.result}: is not a regular file (a folder, device or FIFO), "
-                         "expected the result.json written by synth solve")
+        raise InputError(f"{args.result}: " + ("is not a regular file (a folder, device or FIFO), expected the result.json "
+                                               "written by synth solve" if args.result.exists() else "no such result file (run synth solve first)"))
     out = args.out or args.result.with_name(f"report.{args.format}")
     passes = write_report(args.result, args.format, out)
     sys.stdout.write(f"wrote {out}\n")

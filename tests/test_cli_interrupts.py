@@ -1,9 +1,12 @@
-"""Interrupts honoured by ``simulate`` and by ``sweep`` on local worker processes (docs/problem-format.md, exit codes).
+"""Interrupts honoured by ``solve``, ``simulate`` and ``sweep`` on local worker processes (docs/problem-format.md).
 
 SIGINT or SIGTERM, sent to the synth process alone (the harder case: its workers get nothing),
 must end the run within 2 s with exit 130 and ``interrupted`` on stderr, and leave the outputs
 complete or absent:
 
+* ``solve``: 1 s into the optimizer, where CasADi builds IPOPT's derivatives in C++ for many
+  seconds without looking at signals (the CLI's watchdog exits 130 when the main thread cannot
+  see the signal within 1.2 s); the previous result.json and reports stay byte for byte.
 * ``simulate``: a 6·10⁶-step run is interrupted inside its compiled loop (which runs in chunks so
   that Python sees the signal); the previous run's traces and figures stay byte for byte, and
   no temporary folder is left.
@@ -92,6 +95,39 @@ def _session(sid: int) -> list[int]:
             if int(fields[3]) == sid and fields[0] not in ("Z", "X"):
                 out.append(int(d.name))
     return out
+
+
+# ------------------------------------------------------------------------------------------
+# solve: the optimizer, including CasADi's long C++ build of IPOPT's derivatives (casadi.nlpsol)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_solve_stops_within_2_s_even_inside_casadi_and_keeps_the_previous_set(tmp_path: Path, sig: int) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    before = {n: f"previous {n}".encode() for n in ("result.json", "report.html", "report.md", "report.json")}
+    for n, data in before.items():
+        (out / n).write_bytes(data)
+    err = tmp_path / "err.txt"
+    with open(err, "wb") as f:
+        p = subprocess.Popen([sys.executable, "cli.py", "solve", str(PSM), "--out", str(out)], cwd=ROOT,
+                             stdout=subprocess.PIPE, stderr=f, start_new_session=True,
+                             env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    try:
+        assert p.stdout is not None
+        header = p.stdout.readline().decode()    # printed once the problem is loaded; the search follows
+        assert header.startswith("synth solve davinci_psm"), header + err.read_text()
+        time.sleep(1.0)   # into the optimizer's set-up: CasADi builds the NLP in C++ for several seconds
+        assert p.poll() is None, "the solve finished before it could be interrupted"
+        seconds = _signal_and_time(p, sig)
+    finally:
+        _reap(p)
+    text = err.read_text()
+    assert p.returncode == 130, text
+    assert text.strip().splitlines()[-1] == "interrupted" and "Traceback" not in text
+    assert seconds <= LIMIT_S, f"{seconds:.2f} s from the signal to the exit"
+    assert {n: (out / n).read_bytes() for n in before} == before
+    assert not (out / "report_figures").exists()
 
 
 # ------------------------------------------------------------------------------------------
