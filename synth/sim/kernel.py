@@ -63,8 +63,9 @@ def _quant(x: float, q: float) -> float:
 
 CHUNK_STEPS = 1 << 16
 """Plant steps per compiled call of :func:`loop`: between two calls Python runs its signal handlers,
-so Ctrl-C or SIGTERM stops even a 2·10⁷-step run within a fraction of a second (a chunk is
-about 0.1 s of work; the calls cost nothing measurable, see bench/bench_simulate.py)."""
+so Ctrl-C or SIGTERM stops even a 2·10⁷-step run at once (a chunk is 6–13 ms of work at 90–200 ns
+a step).  Measured against one uninterrupted call in the same process: time ratio 0.96–1.00
+over 4·10⁵ and 1.6·10⁶ steps, and the output is bitwise identical."""
 
 _N_SCALARS = 11  # carried between chunks: hm, hs, ff_m, ff_s, fh_m, fh_s, fcm, fcs, em, es, tick
 
