@@ -1,36 +1,21 @@
 """Witnesses for unstable sampled designs: passive terminations under which the exact ZOH loop grows.
 
-The effective discrete two-port (docs/theory.md §2b).  An arm of impedance ``Z_a = m s + b + z(s)``
-driven by held forces has the exact pulse transfer (force → position sample)
+The effective discrete two-port, its violations and Llewellyn's worst-case targets ``Z_w`` are in
+:mod:`synth.certify.sampled_effective` (docs/theory.md §2b); they are re-exported here.
 
-.. math::
-
-    G(e^{jθ}) = -\\frac{1 - e^{-jθ}}{T}\\,S, \\qquad S = \\sum_n \\frac{w_n}{Z_a(jω_n)},\\quad
-    w_n = ω_n^{-2},\\; ω_n = (θ + 2πn)/T .
-
-For passive ``z``, ``S/λ`` (``λ = Σ w_n = T²/(4\\sin^2(θ/2))``) is a convex combination of points
-of the disc with diameter ``[0, 1/b]``, so ``S = λ/Z_w`` with ``Re Z_w ≥ b``.  Writing
-``G = -c/Z_w``, ``c = λ(1 - e^{-jθ})/T = (T/2)(1 + j/t)``, ``t = \\tan(θ/2)``, the characteristic
-function of the loop on ``|z| = 1`` becomes
-
-.. math::
-
-    Δ(θ) = (1 + G_m K_{11})(1 + G_s K_{11}) - G_m G_s K_{12}K_{21}
-         ∝ (Z_{w,m} - cK_{11})(Z_{w,s} - cK_{11}) - c^2 K_{12}K_{21},
-
-a two-port ``Z11 = b_m - cK11``, ``Z22 = b_s - cK11``, ``P = c² K12 K21`` closed by the
-"effective terminations" ``z_eff = Z_w - b`` (``Re ≥ 0``).  Llewellyn's worst case at a violating
-``θ*`` (:func:`effective_targets`) gives target ``Z_w`` for both arms.
-
-Construction (:func:`find_sampled_witness`): (a) targets at ``θ*``; (b) lossless terminations
-(ground spring, rigid mass, one or two branches — resonances near the aliases) whose exact ``S``
-matches each target, by least squares in log-parameters; (c) a joint least-squares solve of
-``Δ(θ*) = 0`` over both terminations (an eigenvalue on ``|z| = 1`` at ``θ*``); (d) scaling one
-parameter by ``1 ± ε`` pushes it outside; (e) a short Nelder–Mead maximisation of the spectral
-radius (log-parameters in a box), every candidate confirmed by the eigenvalues of the exact closed
-loop (:func:`synth.certify.zoh.closed_loop_matrix`).  Fallback: the same maximisation from
-multiple starts (ground springs tuned to the first aliases).  A random search over passive
-terminations, the tests' oracle: :mod:`synth.certify.sampled_random`.
+Construction (:func:`find_sampled_witness`).  First the near-closed form of
+:mod:`synth.certify.sampled_foster`: for ``N = 1, 2, 3, 4, 6`` tuned aliases, the worst angles
+``θ*`` of the violations at the floor ``b/P_N``, the targets there, terminations (damper, ground
+spring, rigid mass, ``N - 1`` branches) that realise them exactly, an eigenvalue on ``|z| = 1``
+at ``θ*`` and a push outwards; a few milliseconds per design.  Only if that finds nothing, the
+general search: (a) targets at ``θ*``; (b) lossless terminations (ground spring, rigid mass, one
+or two branches — resonances near the aliases) whose exact ``S`` matches each target, by least
+squares in log-parameters from many starts; (c) a joint least-squares solve of ``Δ(θ*) = 0``
+over both terminations; (d) scaling one parameter by ``1 ± ε`` pushes the eigenvalue outside;
+fallback: a Nelder–Mead maximisation of the spectral radius from ground springs tuned to the
+first aliases.  Every witness is confirmed by the eigenvalues of the exact closed loop
+(:func:`synth.certify.zoh.closed_loop_matrix`).  A random search over passive terminations, the
+tests' oracle: :mod:`synth.certify.sampled_random`.
 """
 
 from __future__ import annotations
@@ -41,126 +26,23 @@ from typing import Any, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from synth.certify.sampled_effective import (alias_weight, effective_targets, effective_two_port, two_alias_weight,
+                                             violations)
+from synth.certify.sampled_foster import ascend, foster_witness
 from synth.certify.zoh import UNSTABLE_TOL, Branch, Termination, dominant, pulse_transfer, spectral_radius
 
 Array = NDArray[np.float64]
 
-__all__ = ["effective_two_port", "violations", "effective_targets", "realise", "characteristic", "construct_on_circle",
-           "find_sampled_witness"]
+__all__ = ["effective_two_port", "two_alias_weight", "violations", "effective_targets", "realise", "characteristic",
+           "construct_on_circle", "fast_witness", "find_sampled_witness"]
+
+ALIAS_COUNTS = (1, 2, 3, 4, 6)
+"""Tuned aliases per arm tried by :func:`fast_witness`, in order (``N - 1`` branches)."""
+
+WEAK = 1e-5
+"""With ``improve``, a near-closed-form witness of radius below ``1 + WEAK`` also runs the general search."""
 
 _LOG_BOX = {"mass": (1e-7, 1e3), "stiffness": (1e-3, 1e10), "damping": (1e-8, 1e4)}
-
-
-# --------------------------------------------------------------------------------------------
-# the effective two-port
-
-
-def effective_two_port(ctrl: Any, b_m: float, b_s: float, theta: Any) -> tuple[Any, Any, Any, Any]:
-    """``(Z11, Z22, P, c)`` of the effective discrete two-port at ``z = e^{jθ}`` (shape of ``theta``).
-
-    ``c = (T/2)(1 + j/\\tan(θ/2))``, ``Z11 = b_m - cK11``, ``Z22 = b_s - cK11``, ``P = c² K12 K21``.
-
-    Parameters
-    ----------
-    ctrl : DiscreteController
-    b_m, b_s : float
-        Arm viscous dampings, N·s/m.
-    theta : array_like of float
-        rad/sample, in ``(0, π]``.
-    """
-    th = np.asarray(theta, dtype=float)
-    k11, k12, k21 = ctrl.k_entries(th)
-    c = 0.5 * ctrl.period * (1 + 1j / np.tan(th / 2))
-    return b_m - c * k11, b_s - c * k11, c * c * k12 * k21, c
-
-
-def two_alias_weight(theta: Any) -> Any:
-    """``p'(θ) = (w_0 + w_{-1})/λ = 4\\sin^2(θ/2)(θ^{-2} + (2π - θ)^{-2})``, the share of the first two aliases.
-
-    A lossless termination whose reactance is ``Y`` at ``θ/T`` and ``-Y`` at ``(2π - θ)/T`` (and
-    large at the other aliases) gives ``Z_w ≈ (b + jY)/p'``: the floor ``Re Z_w = b`` of the exact
-    bound becomes ``b/p'`` for what two tuned aliases can reach.
-    """
-    th = np.asarray(theta, dtype=float)
-    return 4 * np.sin(th / 2) ** 2 * (th ** -2.0 + (2 * math.pi - th) ** -2.0)
-
-
-def violations(ctrl: Any, b_m: float, b_s: float, n: int = 4000, floor: bool = False) -> tuple[Array, Array]:
-    """Normalised violation of 3a/3b/3c on a θ grid (positive = violated), sorted worst first.
-
-    Returns ``(theta, score)``, ``score = max(-Re Z11/b_m, -Re Z22/b_s, -Q/(a² + |P|²))`` with
-    ``a = 2 Re Z11 Re Z22``, ``Q = a² - 2a Re P - (Im P)²``; only violating points are returned.
-    With ``floor`` the dampings are replaced by ``b/p'(θ)`` (:func:`two_alias_weight`): the
-    violations that lossless terminations tuned to two aliases can realise.
-
-    Parameters
-    ----------
-    ctrl : DiscreteController
-    b_m, b_s : float
-        Arm viscous dampings, N·s/m.
-    n : int
-        Linear grid points on ``[0.3, π)`` (plus ``n/4`` log-spaced below 0.3).
-    floor : bool
-        Use the two-alias floor ``b/p'(θ)``.
-    """
-    th = np.concatenate([np.geomspace(1e-4, 0.3, n // 4), np.linspace(0.3, math.pi * (1 - 1e-4), n)])
-    f = 1.0 / two_alias_weight(th) if floor else 1.0
-    z11, z22, p, _ = effective_two_port(ctrl, b_m * f, b_s * f, th)
-    a = 2 * z11.real * z22.real
-    q = a * a - 2 * a * p.real - p.imag ** 2
-    score = np.maximum.reduce([-z11.real / b_m, -z22.real / b_s,
-                               np.where((z11.real > 0) & (z22.real > 0), -q / (a * a + np.abs(p) ** 2), 1.0)])
-    keep = score > 1e-12
-    order = np.argsort(-score[keep])
-    return th[keep][order], score[keep][order]
-
-
-def effective_targets(ctrl: Any, b_m: float, b_s: float, theta: float,
-                      floor: bool = True) -> list[tuple[complex, complex]]:
-    """Target effective arm impedances ``(Z_w,m, Z_w,s)`` with ``Δ(θ) = 0`` and ``Re Z_w > b``.
-
-    Llewellyn's worst case: port ``B`` gets ``Z_BB + z_B = (g + r)(1 + j\\tan(\\arg P/2))``
-    (``g = Re Z_BB``, a few margins ``r > 0``), port ``A`` the passive ``z_A = -z_in``,
-    ``z_in = Z_AA - P/(Z_BB + z_B)``, kept when ``Re z_A > 0``.  Both orientations.  With
-    ``floor`` the dampings are ``b/p'(θ)`` (targets two tuned aliases can reach), and the
-    targets without the floor follow.
-
-    Parameters
-    ----------
-    ctrl : DiscreteController
-    b_m, b_s : float
-        Arm viscous dampings, N·s/m.
-    theta : float
-        ``z = e^{jθ}``, rad/sample, in ``(0, π)``.
-    floor : bool
-        Also the targets at the two-alias floor (listed first).
-    """
-    if floor:
-        f = 1.0 / float(two_alias_weight(theta))
-        return (effective_targets(ctrl, b_m * f, b_s * f, theta, False)
-                + effective_targets(ctrl, b_m, b_s, theta, False))
-    z11, z22, p, _ = effective_two_port(ctrl, b_m, b_s, np.array([theta]))
-    z11, z22, p = complex(z11[0]), complex(z22[0]), complex(p[0])
-    tp = math.tan(np.angle(p) / 2) if abs(np.angle(p)) < math.pi * (1 - 1e-9) else 1e8
-    out = []
-    for orient in (0, 1):
-        zaa, zbb, b_a, b_b = (z11, z22, b_m, b_s) if orient == 0 else (z22, z11, b_s, b_m)
-        g = zbb.real
-        q = 0.5 * (p.real + abs(p)) if p.real >= 0 else 0.5 * p.imag ** 2 / (abs(p) - p.real)
-        # Re z_in = Re Z_AA - q/(g + r) < 0 needs g + r < q/Re Z_AA: take fractions of that room
-        room = q / zaa.real if zaa.real > 0 else math.inf
-        if math.isfinite(room):
-            ggs = [x for x in (g + 0.1 * (room - g), g + 0.5 * (room - g)) if x > 0 and room > g]
-        else:
-            ggs = [abs(g) * f + 1e-3 * b_b for f in (0.3, 3.0)]
-        for gg in ggs:
-            zb = gg * (1 + 1j * tp) - zbb
-            zin = zaa - p / (zbb + zb)
-            if zb.real >= 0 and zin.real < 0:
-                za = -zin
-                wa, wb = b_a + za, b_b + zb
-                out.append((wa, wb) if orient == 0 else (wb, wa))
-    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -276,13 +158,6 @@ def characteristic(ctrl: Any, m_m: float, b_m: float, m_s: float, b_s: float, ha
     return complex((a - p[0]) / (abs(a) + abs(p[0])))
 
 
-def _pack(ctrl: Any, m_m: float, b_m: float, m_s: float, b_s: float, x: Array) -> dict[str, Any]:
-    h, e = _term(x[:6]), _term(x[6:])
-    d = dominant(ctrl, m_m, b_m, m_s, b_s, h, e)
-    return {"hand": h.to_json(), "environment": e.to_json(), "growth_rate_1_per_s": d["growth_rate_1_per_s"],
-            "frequency_rad_s": d["frequency_rad_s"], "radius": d["radius"]}
-
-
 def _radius(ctrl: Any, pl: tuple[float, float, float, float], x: Array) -> float:
     try:
         r = spectral_radius(ctrl, *pl, _term(x[:6]), _term(x[6:]))
@@ -377,6 +252,80 @@ def construct_on_circle(ctrl: Any, m_m: float, b_m: float, m_s: float, b_s: floa
     return out
 
 
+def _spread(thetas: Any, first: list[float], n: int) -> list[float]:
+    """Up to ``n`` angles: ``first``, then ``thetas`` in order, at least 5 % apart."""
+    out = list(first)
+    for t in thetas:
+        if len(out) >= n:
+            break
+        if all(abs(t - c) > 0.05 * max(c, 0.05) for c in out):
+            out.append(float(t))
+    return out
+
+
+def fast_witness(ctrl: Any, m_m: float, b_m: float, m_s: float, b_s: float, theta_hint: float | None = None,
+                 per_count: int = 3) -> tuple[Termination, Termination, float, float] | None:
+    """The near-closed-form witness of :mod:`synth.certify.sampled_foster`: ``(hand, environment, radius, θ*)``.
+
+    Parameters
+    ----------
+    ctrl : DiscreteController
+    m_m, b_m, m_s, b_s : float
+        Arm masses (kg) and dampings (N·s/m).
+    theta_hint : float, optional
+        A violating angle (rad/sample) tried first when the floor ``b/P_N`` violates there too.
+    per_count : int
+        Angles tried per alias count ``N`` (:data:`ALIAS_COUNTS`).
+
+    Returns
+    -------
+    tuple or None
+        The terminations, the exact closed-loop spectral radius (``> 1 + 1e-9``) and the angle
+        the construction used; None when none of the constructions destabilises the loop.
+    """
+    for n_alias in ALIAS_COUNTS:
+        ths, _ = violations(ctrl, b_m, b_s, n=2000, floor=True, n_alias=n_alias)
+        if not ths.size:
+            continue
+        hint = []
+        if theta_hint is not None and 0 < theta_hint < math.pi and \
+                np.min(np.abs(ths - theta_hint)) < 0.01 * max(theta_hint, 0.05):
+            hint = [float(theta_hint)]
+        for th in _spread(ths, hint, per_count):
+            f = 1.0 / float(alias_weight(th, n_alias))
+            targets = effective_targets(ctrl, b_m * f, b_s * f, th, floor=False)
+            w = foster_witness(ctrl, m_m, b_m, m_s, b_s, th, n_alias, targets)
+            if w is not None:
+                return w[0], w[1], w[2], th
+    return None
+
+
+def _slow_witness(ctrl: Any, pl: tuple[float, float, float, float], theta_hint: float | None,
+                  ths: Array) -> tuple[Array, float, float] | None:
+    """The general search (module docstring, (a)–(d) and the fallback) in log-parameters."""
+    cand = [] if theta_hint is None else [float(theta_hint)]
+    # worst points of the two-alias criterion, then of the exact one, spread out
+    thf, _ = violations(ctrl, pl[1], pl[3], floor=True)
+    cand = _spread(np.concatenate([thf[:1], ths, thf]), cand, 4)
+    best: tuple[Array, float, float] | None = None
+    for th in cand:
+        for x, res in construct_on_circle(ctrl, *pl, th)[:2]:
+            y, r = _push(ctrl, pl, x)     # confirmed below whatever the residual of (c) was
+            if r > 1 + UNSTABLE_TOL and (best is None or r > best[1]):
+                best = (y, r, th)
+        if best is not None:
+            return best
+    for th in cand[:3]:   # fallback: maximise the radius from ground springs tuned to the aliases
+        for x0 in _starts(pl[0], ctrl.period, th)[:4]:
+            xs0 = _starts(pl[2], ctrl.period, th)[0]
+            y, r = _maximise(ctrl, pl, np.concatenate([x0, xs0]), 600)
+            if r > 1 + UNSTABLE_TOL and (best is None or r > best[1]):
+                best = (y, r, th)
+        if best is not None:
+            return best
+    return None
+
+
 def find_sampled_witness(ctrl: Any, m_m: float, b_m: float, m_s: float, b_s: float,
                          theta_hint: float | None = None, improve: int = 400) -> dict[str, Any] | None:
     """Passive hand and environment under which the exact ZOH loop has an eigenvalue outside ``|z| = 1``.
@@ -390,7 +339,10 @@ def find_sampled_witness(ctrl: Any, m_m: float, b_m: float, m_s: float, b_s: flo
         A violating angle ``θ*`` (rad/sample) from the criterion; otherwise the worst points of a
         θ grid of :func:`violations` are tried.
     improve : int
-        Nelder–Mead evaluations spent increasing the growth rate after confirmation (0 = none).
+        Closed-loop evaluations spent increasing the growth rate after confirmation (0 = none):
+        gradient rounds of :func:`synth.certify.sampled_foster.ascend` for the near-closed-form
+        witness, Nelder–Mead for the general search (which also runs, and the stronger witness
+        is kept, when the near-closed-form one has a radius below ``1 +`` :data:`WEAK`).
 
     Returns
     -------
@@ -400,43 +352,34 @@ def find_sampled_witness(ctrl: Any, m_m: float, b_m: float, m_s: float, b_s: flo
         witness is confirmed (in particular when the criterion finds no violation).
     """
     pl = (m_m, b_m, m_s, b_s)
-    ths, score = violations(ctrl, b_m, b_s)
+    ths, _ = violations(ctrl, b_m, b_s)
     if theta_hint is None and not ths.size:
         return None
-    cand = [] if theta_hint is None else [float(theta_hint)]
-    # worst points of the two-alias criterion, then of the exact one, spread out
-    thf, _ = violations(ctrl, b_m, b_s, floor=True)
-    for t in np.concatenate([thf[:1], ths, thf]):
-        if len(cand) >= 4:
-            break
-        if all(abs(t - c) > 0.05 * max(c, 0.05) for c in cand):
-            cand.append(float(t))
-    best: tuple[Array, float, float] | None = None
-    for th in cand:
-        for x, res in construct_on_circle(ctrl, *pl, th)[:2]:
-            y, r = _push(ctrl, pl, x)     # confirmed below whatever the residual of (c) was
-            if r > 1 + UNSTABLE_TOL and (best is None or r > best[1]):
-                best = (y, r, th)
-        if best is not None:
-            break
-    if best is None:   # fallback: maximise the radius from ground springs tuned to the aliases
-        for th in cand[:3]:
-            for x0 in _starts(m_m, ctrl.period, th)[:4]:
-                xs0 = _starts(m_s, ctrl.period, th)[0]
-                y, r = _maximise(ctrl, pl, np.concatenate([x0, xs0]), 600)
-                if r > 1 + UNSTABLE_TOL and (best is None or r > best[1]):
-                    best = (y, r, th)
-            if best is not None:
-                break
-    if best is None:
+    fast = fast_witness(ctrl, *pl, theta_hint)
+    h = e = None
+    r, th = 0.0, math.nan
+    if fast is not None:
+        h, e, r, th = fast
+        if improve > 0:
+            up = ascend(ctrl, pl, h, e, th, rounds=max(1, improve // 25), goal=math.inf)
+            if up is not None and up[2] > r:
+                h, e, r = up
+    # a weak near-closed-form witness (growth below 1e-5 per sample) is hard to see in a
+    # simulation: when asked to improve, the general search may find a stronger one
+    if fast is None or (improve > 0 and r < 1 + WEAK):
+        slow = _slow_witness(ctrl, pl, theta_hint, ths)
+        if slow is not None:
+            y, r2, th2 = slow
+            if improve > 0:
+                y2, r3 = _maximise(ctrl, pl, y, improve)
+                if r3 > r2:
+                    y, r2 = y2, r3
+            if r2 > r:
+                h, e, r, th = _term(y[:6]), _term(y[6:]), r2, th2
+    if h is None or e is None:
         return None
-    y, r, th = best
-    if improve > 0:
-        y2, r2 = _maximise(ctrl, pl, y, improve)
-        if r2 > r:
-            y, r = y2, r2
-    w = _pack(ctrl, *pl, y)
-    if not w["radius"] > 1 + UNSTABLE_TOL:     # (e) confirm on the exact closed loop
+    d = dominant(ctrl, *pl, h, e)
+    if not d["radius"] > 1 + UNSTABLE_TOL:     # confirm on the exact closed loop
         return None
-    w["theta_star"] = th
-    return w
+    return {"hand": h.to_json(), "environment": e.to_json(), "growth_rate_1_per_s": d["growth_rate_1_per_s"],
+            "frequency_rad_s": d["frequency_rad_s"], "radius": d["radius"], "theta_star": th}
