@@ -7,6 +7,14 @@ gives the median and p90 of those per-design times.  Designs are drawn like the 
 dampings 0.1-50 N·s/m, k 50-1e4 N/m (half near the no-feed-forward bound), w0 1-100 Hz,
 feed-forward up to 150 %, b_c 0-5 N·s/m, rates 250 Hz-10 kHz, delay 0-3 samples.
 
+Witnesses and the random oracle (same designs, plant masses 0.05-2 kg): the time of
+:func:`synth.certify.sampled_witness.find_sampled_witness` (``improve=0``, as the property test
+calls it) per unstable design against the general search it ran before the near-closed-form
+construction (``method="general"``, on the first few unstable designs only: seconds each), and of
+:func:`synth.certify.sampled_random.random_search_radius` (200 random passive pairs, stacked
+eigenvalues) per stable design against the same pairs one :func:`synth.certify.zoh.spectral_radius`
+at a time.
+
 Run from the repository root: ``python bench/bench_sampled.py``; writes ``bench/out/bench_sampled.txt``.
 """
 
@@ -20,16 +28,24 @@ from types import SimpleNamespace
 import numpy as np
 
 from synth.certify.sampled import certify_sampled, dense_theta_min
+from synth.certify.sampled_random import random_pairs, random_search_radius
+from synth.certify.sampled_witness import find_sampled_witness
+from synth.certify.zoh import spectral_radius
 from synth.model.controller import DiscreteController
 
 N_DESIGNS = 300
 DENSE_POINTS = 100_000
 GOAL_MS = 1.0
+N_GENERAL = 4
+"""Unstable designs timed with the general witness search (the baseline)."""
+N_PAIRS = 200
+N_LOOP = 10
+"""Stable designs timed with the one-at-a-time random search (the baseline)."""
 OUT = Path(__file__).resolve().parent / "out" / "bench_sampled.txt"
 
 
-def designs(n: int, seed: int = 7) -> list[tuple[DiscreteController, float, float]]:
-    """``n`` random sampled designs ``(ctrl, b_m, b_s)`` (fixed seed)."""
+def designs(n: int, seed: int = 7) -> list[tuple[DiscreteController, float, float, float, float]]:
+    """``n`` random sampled designs ``(ctrl, b_m, b_s, m_m, m_s)`` (fixed seed)."""
     rng = np.random.default_rng(seed)
 
     def lu(lo: float, hi: float) -> float:
@@ -42,7 +58,7 @@ def designs(n: int, seed: int = 7) -> list[tuple[DiscreteController, float, floa
         g = SimpleNamespace(k=k, w0=2 * math.pi * lu(1, 100), m_m_ff=m_m * rng.uniform(0, 1.5) * lu(1e-3, 1),
                             m_s_ff=m_s * rng.uniform(0, 1.5) * lu(1e-3, 1), b_m_ff=b_m * rng.uniform(0, 1.5),
                             b_s_ff=b_s * rng.uniform(0, 1.5), b_c=rng.uniform(0, 5))
-        out.append((DiscreteController.build(g, rate, int(rng.integers(0, 4))), b_m, b_s))
+        out.append((DiscreteController.build(g, rate, int(rng.integers(0, 4))), b_m, b_s, m_m, m_s))
     return out
 
 
@@ -55,12 +71,52 @@ def _best(f, repeats: int) -> float:
     return best
 
 
+def _witness_lines(ds: list[tuple[DiscreteController, float, float, float, float]]) -> list[str]:
+    """Witness time per unstable design and random-search time per stable design, with baselines."""
+    t_fast, t_general, t_batch, t_loop, found, n_unstable = [], [], [], [], 0, 0
+    for c, bm, bs, mm, ms in ds:
+        pl = (mm, bm, ms, bs)
+        if certify_sampled(c, bm, bs).absolutely_stable:
+            t0 = time.perf_counter()
+            random_search_radius(c, *pl, N_PAIRS, np.random.default_rng(1))
+            t_batch.append(time.perf_counter() - t0)
+            if len(t_loop) < N_LOOP:
+                pairs = random_pairs(mm, ms, c.period, N_PAIRS, np.random.default_rng(1))
+                t0 = time.perf_counter()
+                max(spectral_radius(c, *pl, h, e) for h, e in pairs)
+                t_loop.append(time.perf_counter() - t0)
+            continue
+        n_unstable += 1
+        t0 = time.perf_counter()
+        found += find_sampled_witness(c, *pl, improve=0) is not None
+        t_fast.append(time.perf_counter() - t0)
+        if len(t_general) < N_GENERAL:
+            t0 = time.perf_counter()
+            find_sampled_witness(c, *pl, improve=0, method="general")
+            t_general.append(time.perf_counter() - t0)
+    f, g = np.array(t_fast) * 1e3, np.array(t_general) * 1e3
+    b, lp = np.array(t_batch) * 1e3, np.array(t_loop) * 1e3
+    return [
+        f"witnesses ({n_unstable} unstable designs; found {found}/{n_unstable})",
+        f"{'search':<34}{'median ms':>11}{'p90 ms':>10}",
+        f"{'find_sampled_witness (improve=0)':<34}{np.median(f):>11.2f}{np.percentile(f, 90):>10.2f}",
+        f"{'general search (first ' + str(len(g)) + ')':<34}{np.median(g):>11.1f}{np.percentile(g, 90):>10.1f}",
+        f"speed-up (median general / median): {np.median(g) / np.median(f):.0f}x",
+        "",
+        f"random passive-termination search ({len(b)} stable designs, {N_PAIRS} pairs each)",
+        f"{'search':<34}{'median ms':>11}{'p90 ms':>10}",
+        f"{'stacked eigenvalues':<34}{np.median(b):>11.2f}{np.percentile(b, 90):>10.2f}",
+        f"{'one pair at a time (first ' + str(len(lp)) + ')':<34}{np.median(lp):>11.2f}{np.percentile(lp, 90):>10.2f}",
+        f"speed-up (median one-at-a-time / median stacked): {np.median(lp) / np.median(b):.1f}x",
+    ]
+
+
 def main() -> str:
     ds = designs(N_DESIGNS)
-    for c, bm, bs in ds[:10]:
+    for c, bm, bs, _, _ in ds[:10]:
         certify_sampled(c, bm, bs)                     # warm-up (imports, caches of binomial rows)
     t_exact, t_dense, agree, stable, banded = [], [], 0, 0, 0
-    for c, bm, bs in ds:
+    for c, bm, bs, _, _ in ds:
         t_exact.append(_best(lambda: certify_sampled(c, bm, bs), 3))
         v = certify_sampled(c, bm, bs)
         t0 = time.perf_counter()
@@ -82,6 +138,7 @@ def main() -> str:
         f"goal < {GOAL_MS:g} ms median: {'met' if np.median(e) < GOAL_MS else 'NOT met'}",
         f"verdict agreement: {agree}/{N_DESIGNS} (reference stable: {stable}; inside the ±1e-6 band: {banded})",
     ]
+    lines += ["", *_witness_lines(ds)]
     text = "\n".join(lines) + "\n"
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(text)

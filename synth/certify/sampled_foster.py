@@ -26,12 +26,16 @@ dampings raised to ``b/P_N`` (:func:`synth.certify.sampled_witness.effective_tar
 targets for both arms with ``Δ(θ*) = 0``: their realisations put an eigenvalue of the exact loop
 on ``|z| = 1`` at ``θ*``.  Every element of both terminations is then scaled by ``1 ± ε`` and the
 perturbation of largest spectral radius, computed for all of them in one stacked eigenvalue call
-(:func:`synth.certify.zoh_batch.batch_spectral_radius`), is kept when it exceeds ``1 + 1e-9``.
+(:func:`synth.certify.zoh_batch.batch_spectral_radius`), is kept when it exceeds ``1 + 1e-9``;
+failing that, the dampers are scaled down (:data:`DAMPER_SCALES`; with several tuned aliases the
+eigenvalue sits in a cluster of nearly lossless modes and moves little per element), and last
+a few gradient rounds (:func:`ascend`).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -39,9 +43,12 @@ from numpy.typing import NDArray
 
 from synth.certify.sampled_effective import alias_orders
 from synth.certify.zoh import UNSTABLE_TOL, Branch, Termination, pulse_transfer
-from synth.certify.zoh_batch import batch_closed_loop, batch_spectral_radius
+from synth.certify.zoh_batch import batch_eigenvalues, batch_spectral_radius
 
 Array = NDArray[np.float64]
+
+DAMPER_SCALES = (1.0, 0.5, 0.1, 0.0)
+"""Factors on the two terminations' dampers tried (all combinations) when ``1 ± ε`` does not push out."""
 
 __all__ = ["realise_foster", "perturbations", "ascend", "foster_witness"]
 
@@ -142,22 +149,17 @@ def _rebuild(t: Termination, vals: Array) -> Termination:
 
 def _eigs(ctrl: Any, pl: tuple[float, float, float, float], pairs: list[tuple[Termination, Termination]]) -> Array:
     """Eigenvalues ``(len(pairs), n)`` of the exact loops (one branch layout); non-finite rows → NaN."""
-    phi = batch_closed_loop(ctrl, *pl, pairs)
-    out = np.full(phi.shape[:2], np.nan, dtype=complex)
-    ok = np.all(np.isfinite(phi), axis=(1, 2))
-    if ok.any():
-        out[ok] = np.linalg.eigvals(phi[ok])
-    return out
+    return batch_eigenvalues(ctrl, *pl, pairs)
 
 
 def ascend(ctrl: Any, pl: tuple[float, float, float, float], hand: Termination, environment: Termination,
-           theta: float, rounds: int = 4, delta: float = 1e-6, goal: float = 1 + UNSTABLE_TOL
+           theta: float, rounds: int = 8, delta: float = 1e-6, goal: float = 1 + UNSTABLE_TOL
            ) -> tuple[Termination, Termination, float] | None:
     """Push the closed-loop eigenvalue nearest ``e^{jθ}`` outwards: gradient steps in the log element values.
 
     Each round takes central differences of that eigenvalue's modulus (step ``delta`` in every
     log value of both terminations) and tries steps along the gradient sized to raise the modulus
-    by 1e-8 … 1 (first order; log steps at most 0.5), all in one stacked eigenvalue call; it
+    by 1e-8 … 1 (first order; log steps at most 2), all in one stacked eigenvalue call; it
     stops as soon as a candidate's spectral radius exceeds ``goal`` and otherwise moves to the
     candidate where that eigenvalue is largest.
 
@@ -207,7 +209,7 @@ def ascend(ctrl: Any, pl: tuple[float, float, float, float], hand: Termination, 
         gn = float(np.linalg.norm(g))
         if not gn > 0:
             break
-        steps = [x + min(gg / gn, 0.5) * g / gn for gg in gains]
+        steps = [x + min(gg / gn, 2.0) * g / gn for gg in gains]
         cand = [pair(_put(v, act, y)) for y in steps]
         ev = _eigs(ctrl, pl, cand)
         fin = np.all(np.isfinite(ev), axis=1)
@@ -291,7 +293,15 @@ def foster_witness(ctrl: Any, m_m: float, b_m: float, m_s: float, b_s: float, th
             i = int(np.argmax(r))
             if r[i] > 1 + UNSTABLE_TOL:
                 return pairs[i][0], pairs[i][1], float(r[i])
-        w = ascend(ctrl, (m_m, b_m, m_s, b_s), h, e, theta)
+        # alias clusters of nearly lossless modes move little per element: take the dampers out
+        pairs = [(replace(h, damping=h.damping * fh), replace(e, damping=e.damping * fe))
+                 for fh in DAMPER_SCALES for fe in DAMPER_SCALES]
+        r = batch_spectral_radius(ctrl, m_m, b_m, m_s, b_s, pairs)
+        r = np.where(np.isfinite(r), r, 0.0)
+        i = int(np.argmax(r))
+        if r[i] > 1 + UNSTABLE_TOL:
+            return pairs[i][0], pairs[i][1], float(r[i])
+        w = ascend(ctrl, (m_m, b_m, m_s, b_s), h, e, theta, rounds=4)
         if w is not None:
             return w
     return None

@@ -2,8 +2,9 @@
 
 :func:`random_search_radius` draws pairs of passive hand and environment terminations
 (:func:`random_termination`, resonances often tuned near the first aliases of the loop rate) and
-returns the largest spectral radius of the exact ZOH closed loop
-(:func:`synth.certify.zoh.spectral_radius`).  A design the certificate of docs/theory.md §2b
+returns the largest spectral radius of the exact ZOH closed loop, all pairs evaluated together by
+stacked eigenvalue calls (:func:`synth.certify.zoh_batch.batch_spectral_radius`, equal to
+:func:`synth.certify.zoh.spectral_radius` to round-off).  A design the certificate of docs/theory.md §2b
 accepts must never exceed 1 here; the witness construction is :mod:`synth.certify.sampled_witness`.
 """
 
@@ -14,9 +15,10 @@ from typing import Any
 
 import numpy as np
 
-from synth.certify.zoh import Branch, Termination, spectral_radius
+from synth.certify.zoh import Branch, Termination
+from synth.certify.zoh_batch import batch_spectral_radius
 
-__all__ = ["random_termination", "random_search_radius"]
+__all__ = ["random_termination", "random_pairs", "random_search_radius"]
 
 
 def _lu(rng: np.random.Generator, lo: float, hi: float) -> float:
@@ -59,6 +61,23 @@ def random_termination(rng: np.random.Generator, m_arm: float, period: float) ->
     return Termination(mass, damping, stiffness, tuple(br))
 
 
+def random_pairs(m_m: float, m_s: float, period: float, n: int,
+                 rng: np.random.Generator) -> list[tuple[Termination, Termination]]:
+    """``n`` random ``(hand, environment)`` pairs of :func:`random_termination`.
+
+    Parameters
+    ----------
+    m_m, m_s : float
+        Arm masses, kg.
+    period : float
+        ``T``, s.
+    n : int
+        Pairs drawn.
+    rng : numpy.random.Generator
+    """
+    return [(random_termination(rng, m_m, period), random_termination(rng, m_s, period)) for _ in range(n)]
+
+
 def random_search_radius(ctrl: Any, m_m: float, b_m: float, m_s: float, b_s: float, n: int,
                          rng: np.random.Generator) -> float:
     """The largest spectral radius of the exact closed loop over ``n`` random passive termination pairs.
@@ -72,9 +91,7 @@ def random_search_radius(ctrl: Any, m_m: float, b_m: float, m_s: float, b_s: flo
         Pairs drawn (:func:`random_termination`).
     rng : numpy.random.Generator
     """
-    best = 0.0
-    for _ in range(n):
-        h = random_termination(rng, m_m, ctrl.period)
-        e = random_termination(rng, m_s, ctrl.period)
-        best = max(best, spectral_radius(ctrl, m_m, b_m, m_s, b_s, h, e))
-    return best
+    if n <= 0:
+        return 0.0
+    r = batch_spectral_radius(ctrl, m_m, b_m, m_s, b_s, random_pairs(m_m, m_s, ctrl.period, n, rng))
+    return float(np.max(r))

@@ -4,7 +4,7 @@ The effective discrete two-port, its violations and Llewellyn's worst-case targe
 :mod:`synth.certify.sampled_effective` (docs/theory.md §2b); they are re-exported here.
 
 Construction (:func:`find_sampled_witness`).  First the near-closed form of
-:mod:`synth.certify.sampled_foster`: for ``N = 1, 2, 3, 4, 6`` tuned aliases, the worst angles
+:mod:`synth.certify.sampled_foster`: for ``N = 1, 2, 3, 4, 6, 10`` tuned aliases, the worst angles
 ``θ*`` of the violations at the floor ``b/P_N``, the targets there, terminations (damper, ground
 spring, rigid mass, ``N - 1`` branches) that realise them exactly, an eigenvalue on ``|z| = 1``
 at ``θ*`` and a push outwards; a few milliseconds per design.  Only if that finds nothing, the
@@ -36,7 +36,7 @@ Array = NDArray[np.float64]
 __all__ = ["effective_two_port", "two_alias_weight", "violations", "effective_targets", "realise", "characteristic",
            "construct_on_circle", "fast_witness", "find_sampled_witness"]
 
-ALIAS_COUNTS = (1, 2, 3, 4, 6)
+ALIAS_COUNTS = (1, 2, 3, 4, 6, 10)
 """Tuned aliases per arm tried by :func:`fast_witness`, in order (``N - 1`` branches)."""
 
 WEAK = 1e-5
@@ -327,7 +327,8 @@ def _slow_witness(ctrl: Any, pl: tuple[float, float, float, float], theta_hint: 
 
 
 def find_sampled_witness(ctrl: Any, m_m: float, b_m: float, m_s: float, b_s: float,
-                         theta_hint: float | None = None, improve: int = 400) -> dict[str, Any] | None:
+                         theta_hint: float | None = None, improve: int = 400,
+                         method: str = "auto") -> dict[str, Any] | None:
     """Passive hand and environment under which the exact ZOH loop has an eigenvalue outside ``|z| = 1``.
 
     Parameters
@@ -343,6 +344,8 @@ def find_sampled_witness(ctrl: Any, m_m: float, b_m: float, m_s: float, b_s: flo
         gradient rounds of :func:`synth.certify.sampled_foster.ascend` for the near-closed-form
         witness, Nelder–Mead for the general search (which also runs, and the stronger witness
         is kept, when the near-closed-form one has a radius below ``1 +`` :data:`WEAK`).
+    method : {"auto", "general"}
+        ``"general"``: the general search only (no near-closed form; the benchmark's baseline).
 
     Returns
     -------
@@ -355,7 +358,9 @@ def find_sampled_witness(ctrl: Any, m_m: float, b_m: float, m_s: float, b_s: flo
     ths, _ = violations(ctrl, b_m, b_s)
     if theta_hint is None and not ths.size:
         return None
-    fast = fast_witness(ctrl, *pl, theta_hint)
+    if method not in ("auto", "general"):
+        raise ValueError(f"method must be 'auto' or 'general', got {method!r}")
+    fast = fast_witness(ctrl, *pl, theta_hint) if method == "auto" else None
     h = e = None
     r, th = 0.0, math.nan
     if fast is not None:

@@ -35,223 +35,33 @@ and with the controller ``ξ⁺ = A_c ξ + B_c y``, ``u = C_c ξ + D_c y`` the c
 
 No approximation enters: this is the loop that runs (between samples the arms are linear ODEs
 driven by constant forces).  Without ground springs the common mode ``x_m = x_s = const`` is an
-equilibrium family, an eigenvalue at exactly ``z = 1``; "unstable" is therefore decided as
-``radius > 1 + UNSTABLE_TOL``.
+equilibrium family, an eigenvalue at exactly ``z = 1`` (its eigenvector is known:
+:func:`common_mode`).  Stiff, nearly lossless terminations make that eigenvalue ill-conditioned
+(computed up to ``1 + 1e-8``), so :func:`spectral_radius` and :func:`dominant` deflate it exactly
+(a Householder reflection onto the eigenvector) and take the other eigenvalues from the rest of
+the matrix.  "Unstable" is decided as ``radius > 1 + UNSTABLE_TOL``.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 from functools import lru_cache
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from synth.certify.zoh_plant import Branch, Termination, _arm, continuous_arms, discretize, expm
+
 Array = NDArray[np.float64]
 Complex = NDArray[np.complex128]
 
-__all__ = ["Branch", "Termination", "UNSTABLE_TOL", "continuous_arms", "discretize", "closed_loop_matrix",
-           "spectral_radius", "dominant", "pulse_transfer", "alias_sum_transfer"]
+__all__ = ["Branch", "Termination", "UNSTABLE_TOL", "continuous_arms", "expm", "discretize", "closed_loop_matrix",
+           "common_mode", "deflate", "eigenvalues", "spectral_radius", "dominant", "pulse_transfer",
+           "alias_sum_transfer"]
 
 UNSTABLE_TOL = 1e-9
 """A sampled loop is unstable when its spectral radius exceeds ``1 + UNSTABLE_TOL``."""
-
-
-@dataclass(frozen=True)
-class Branch:
-    """A mass ``mass`` (kg) hung on the arm through a parallel spring ``stiffness`` (N/m) and damper ``damping`` (N·s/m).
-
-    Impedance ``1/(1/(mass·s) + 1/(damping + stiffness/s))``.  A branch with ``mass = 0`` or with
-    neither spring nor damper has impedance 0 and is ignored by :func:`continuous_arms`.
-    """
-
-    mass: float
-    stiffness: float
-    damping: float = 0.0
-
-    def z(self, s: ArrayLike) -> Complex:
-        """Impedance at ``s`` (any shape).
-
-        Parameters
-        ----------
-        s : array_like of complex
-            Laplace variable, 1/s (``s ≠ 0``); the result has its shape, N·s/m.
-        """
-        s = np.asarray(s, dtype=complex)
-        if not self.active:
-            return np.zeros(s.shape, dtype=complex)
-        return 1.0 / (1.0 / (self.mass * s) + 1.0 / (self.damping + self.stiffness / s))
-
-    @property
-    def active(self) -> bool:
-        """True when the branch has a non-zero impedance."""
-        return self.mass > 0 and (self.stiffness > 0 or self.damping > 0)
-
-    def to_json(self) -> dict[str, float]:
-        """``{"mass", "stiffness", "damping"}``."""
-        return {"mass": float(self.mass), "stiffness": float(self.stiffness), "damping": float(self.damping)}
-
-
-@dataclass(frozen=True)
-class Termination:
-    """A passive one-port ``mass·s + damping + stiffness/s`` plus ``branches`` (a ``witness`` termination, docs/problem-format.md).
-
-    Attributes
-    ----------
-    mass, damping, stiffness : float
-        kg, N·s/m, N/m; all ≥ 0.
-    branches : tuple of Branch
-    """
-
-    mass: float = 0.0
-    damping: float = 0.0
-    stiffness: float = 0.0
-    branches: tuple[Branch, ...] = field(default_factory=tuple)
-
-    def __post_init__(self) -> None:
-        vals = [self.mass, self.damping, self.stiffness] + [v for b in self.branches
-                                                            for v in (b.mass, b.stiffness, b.damping)]
-        if not all(math.isfinite(v) and v >= 0 for v in vals):
-            raise ValueError(f"termination values must be finite and >= 0, got {vals}")
-
-    def z(self, s: ArrayLike) -> Complex:
-        """Impedance at ``s`` (any shape, ``s ≠ 0``).
-
-        Parameters
-        ----------
-        s : array_like of complex
-            Laplace variable, 1/s; the result has its shape, N·s/m.
-        """
-        s = np.asarray(s, dtype=complex)
-        out = self.mass * s + self.damping + self.stiffness / s
-        for b in self.branches:
-            out = out + b.z(s)
-        return out
-
-    def to_json(self) -> dict[str, Any]:
-        """``{"mass", "damping", "stiffness", "branches": [{mass, stiffness, damping}, …]}``."""
-        out: dict[str, Any] = {"mass": float(self.mass), "damping": float(self.damping),
-                               "stiffness": float(self.stiffness)}
-        if self.branches:
-            out["branches"] = [b.to_json() for b in self.branches]
-        return out
-
-    @classmethod
-    def from_json(cls, d: "Mapping[str, Any] | Termination | None") -> "Termination":
-        """From :meth:`to_json`'s shape (missing keys = 0), a Termination, or None (= nothing attached).
-
-        Parameters
-        ----------
-        d : mapping, Termination or None
-            ``{"mass", "damping", "stiffness", "branches"}`` (SI; the values must be finite and ≥ 0).
-        """
-        if d is None:
-            return cls()
-        if isinstance(d, Termination):
-            return d
-        br = tuple(Branch(float(b.get("mass", 0.0) or 0.0), float(b.get("stiffness", 0.0) or 0.0),
-                          float(b.get("damping", 0.0) or 0.0)) for b in d.get("branches", ()) or ())
-        return cls(float(d.get("mass", 0.0) or 0.0), float(d.get("damping", 0.0) or 0.0),
-                   float(d.get("stiffness", 0.0) or 0.0), br)
-
-
-def _arm(m: float, b: float, t: Termination) -> tuple[Array, Array]:
-    """``(A, B)`` of one terminated arm, states ``[x, v, x_1, v_1, …]`` (branch positions, velocities), input force."""
-    br = [x for x in t.branches if x.active]
-    n = 2 + 2 * len(br)
-    A = np.zeros((n, n))
-    B = np.zeros((n, 1))
-    mt = m + t.mass
-    A[0, 1] = 1.0
-    A[1, 0] = -t.stiffness / mt
-    A[1, 1] = -(b + t.damping) / mt
-    B[1, 0] = 1.0 / mt
-    for i, x in enumerate(br):
-        r = 2 + 2 * i
-        # branch force on the arm: K (x_i - x) + B (v_i - v); its reaction on the branch mass
-        A[1, 0] -= x.stiffness / mt
-        A[1, 1] -= x.damping / mt
-        A[1, r] += x.stiffness / mt
-        A[1, r + 1] += x.damping / mt
-        A[r, r + 1] = 1.0
-        A[r + 1, 0] = x.stiffness / x.mass
-        A[r + 1, 1] = x.damping / x.mass
-        A[r + 1, r] = -x.stiffness / x.mass
-        A[r + 1, r + 1] = -x.damping / x.mass
-    return A, B
-
-
-def continuous_arms(m_m: float, b_m: float, m_s: float, b_s: float, hand: Any, environment: Any
-                    ) -> tuple[Array, Array, Array]:
-    """Continuous state space of both terminated arms.
-
-    Parameters
-    ----------
-    m_m, b_m, m_s, b_s : float
-        Arm masses (kg) and viscous dampings (N·s/m).
-    hand, environment : Termination, its JSON dict, or None
-        The terminations of the master and of the slave.
-
-    Returns
-    -------
-    A : ndarray, shape (n, n)
-        States ``[x_m, v_m, (x_i, v_i of the hand branches), x_s, v_s, (environment branches)]``.
-    B : ndarray, shape (n, 2)
-        Input ``[f_cm, f_cs]`` (N).
-    C : ndarray, shape (2, n)
-        Output ``[x_m, x_s]`` (m).
-    """
-    Am, Bm = _arm(m_m, b_m, Termination.from_json(hand))
-    As, Bs = _arm(m_s, b_s, Termination.from_json(environment))
-    nm, ns = Am.shape[0], As.shape[0]
-    A = np.zeros((nm + ns, nm + ns))
-    A[:nm, :nm], A[nm:, nm:] = Am, As
-    B = np.zeros((nm + ns, 2))
-    B[:nm, 0], B[nm:, 1] = Bm[:, 0], Bs[:, 0]
-    C = np.zeros((2, nm + ns))
-    C[0, 0] = C[1, nm] = 1.0
-    return A, B, C
-
-
-def expm(M: Array) -> Array:
-    """Matrix exponential by scaling and squaring of a degree-18 Taylor polynomial.
-
-    With ``X = M / 2^s`` and ``‖X‖₁ ≤ 1/2`` the truncation error is below ``0.5^19/19! ≈ 2e-23``
-    relative, so the result is as accurate as :func:`scipy.linalg.expm` for the small, well-scaled
-    matrices here; it is written in numpy because scipy's Padé kernel can be 500× slower on
-    small matrices when its BLAS spins up threads.
-    """
-    norm = float(np.max(np.sum(np.abs(M), axis=0))) if M.size else 0.0
-    s = max(0, int(math.ceil(math.log2(norm / 0.5)))) if norm > 0.5 else 0
-    X = M / (2.0 ** s)
-    n = M.shape[0]
-    E = np.eye(n)
-    for j in range(18, 0, -1):     # Horner: I + X/1 (I + X/2 (I + … ))
-        E = np.eye(n) + (X @ E) / j
-    for _ in range(s):
-        E = E @ E
-    return E
-
-
-def discretize(A: Array, B: Array, period: float) -> tuple[Array, Array]:
-    """Exact ZOH discretisation ``(A_d, B_d)`` from ``expm([[A, B], [0, 0]]·T)``.
-
-    Parameters
-    ----------
-    A : ndarray, shape (n, n)
-        Continuous state matrix.
-    B : ndarray, shape (n, m)
-        Input matrix of the held inputs.
-    period : float
-        Hold period ``T``, s.
-    """
-    n, m = B.shape
-    M = np.zeros((n + m, n + m))
-    M[:n, :n], M[:n, n:] = A, B
-    E = expm(M * period)
-    return E[:n, :n], E[:n, n:]
 
 
 @lru_cache(maxsize=256)
@@ -288,6 +98,70 @@ def closed_loop_matrix(ctrl: Any, m_m: float, b_m: float, m_s: float, b_s: float
     return Phi
 
 
+def common_mode(ctrl: Any, hand: Any, environment: Any) -> Array | None:
+    """The eigenvector of the structural eigenvalue ``z = 1`` (both positions shifted), or None.
+
+    Without a ground spring on either side a common shift of every position (arms and branch
+    masses; velocities 0) with the controller states at their steady state
+    ``ξ = (I - A_c)^{-1} B_c [1, 1]`` is an equilibrium: ``K12(1) = K21(1) = K11(1) = k``.
+
+    Parameters
+    ----------
+    ctrl : DiscreteController
+    hand, environment : Termination, dict or None
+    """
+    h, e = Termination.from_json(hand), Termination.from_json(environment)
+    if h.stiffness > 0 or e.stiffness > 0:
+        return None
+    Ac, Bc, _, _ = _controller_ss(ctrl)
+    nm = 2 + 2 * sum(x.active for x in h.branches)
+    ns = 2 + 2 * sum(x.active for x in e.branches)
+    v = np.zeros(nm + ns + Ac.shape[0])
+    v[0:nm:2] = 1.0
+    v[nm:nm + ns:2] = 1.0
+    v[nm + ns:] = np.linalg.solve(np.eye(Ac.shape[0]) - Ac, Bc @ np.ones(2))
+    return v
+
+
+def deflate(Phi: Array, v: Array) -> Array:
+    """The matrix ``Φ`` restricted (by a Householder similarity) to a complement of its eigenvector ``v``.
+
+    With ``H v ∝ e_1`` (``H = H^T = H^{-1}``), ``H Φ H`` has first column ``λ e_1``; its trailing
+    block carries the other eigenvalues.  Stacks ``(..., n, n)`` with ``v`` of shape ``(..., n)``.
+
+    Parameters
+    ----------
+    Phi : ndarray, shape (..., n, n)
+    v : ndarray, shape (..., n)
+        Eigenvectors of ``Phi`` (any non-zero scaling).
+    """
+    q = v / np.linalg.norm(v, axis=-1, keepdims=True)
+    w = q.copy()
+    w[..., 0] += np.where(q[..., 0] >= 0, 1.0, -1.0)
+    w /= np.linalg.norm(w, axis=-1, keepdims=True)
+    HP = Phi - 2 * w[..., :, None] * (w[..., None, :] @ Phi)            # H Φ
+    HPH = HP - 2 * (HP @ w[..., :, None]) * w[..., None, :]             # H Φ H
+    return HPH[..., 1:, 1:]
+
+
+def eigenvalues(ctrl: Any, m_m: float, b_m: float, m_s: float, b_s: float, hand: Any = None,
+                environment: Any = None) -> Complex:
+    """Eigenvalues of the exact closed loop, the structural ``z = 1`` (:func:`common_mode`) put in exactly.
+
+    Parameters
+    ----------
+    ctrl : DiscreteController
+    m_m, b_m, m_s, b_s : float
+        Arm masses (kg) and viscous dampings (N·s/m).
+    hand, environment : Termination, dict or None
+    """
+    Phi = closed_loop_matrix(ctrl, m_m, b_m, m_s, b_s, hand, environment)
+    v = common_mode(ctrl, hand, environment)
+    if v is None or not np.all(np.isfinite(Phi)):
+        return np.linalg.eigvals(Phi)
+    return np.concatenate([[1.0 + 0j], np.linalg.eigvals(deflate(Phi, v))])
+
+
 def dominant(ctrl: Any, m_m: float, b_m: float, m_s: float, b_s: float, hand: Any = None,
              environment: Any = None) -> dict[str, float]:
     """The dominant closed-loop eigenvalue.
@@ -306,7 +180,7 @@ def dominant(ctrl: Any, m_m: float, b_m: float, m_s: float, b_s: float, hand: An
         ``radius`` (its modulus), ``growth_rate_1_per_s = ln(radius)·rate_hz``, ``theta`` (its
         angle in ``[0, π]``, rad/sample) and ``frequency_rad_s = theta·rate_hz``.
     """
-    ev = np.linalg.eigvals(closed_loop_matrix(ctrl, m_m, b_m, m_s, b_s, hand, environment))
+    ev = eigenvalues(ctrl, m_m, b_m, m_s, b_s, hand, environment)
     if not np.all(np.isfinite(ev)):
         return {"radius": math.inf, "growth_rate_1_per_s": math.inf, "theta": math.nan, "frequency_rad_s": math.nan}
     i = int(np.argmax(np.abs(ev)))
@@ -329,7 +203,7 @@ def spectral_radius(ctrl: Any, m_m: float, b_m: float, m_s: float, b_s: float, h
     hand, environment : Termination, dict or None
         The passive terminations of master and slave (None: nothing attached).
     """
-    ev = np.linalg.eigvals(closed_loop_matrix(ctrl, m_m, b_m, m_s, b_s, hand, environment))
+    ev = eigenvalues(ctrl, m_m, b_m, m_s, b_s, hand, environment)
     return float(np.max(np.abs(ev))) if np.all(np.isfinite(ev)) else math.inf
 
 

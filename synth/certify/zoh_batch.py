@@ -3,10 +3,12 @@
 The loop is the one of :mod:`synth.certify.zoh` (:func:`synth.certify.zoh.closed_loop_matrix`),
 built for a batch of termination pairs that share the controller and the arms: the pairs are
 grouped by their number of active branches (one state dimension per group), each group's
-continuous matrices are filled by fancy indexing, discretised by a stacked scaling-and-squaring
-Taylor exponential (the same degree-18 polynomial as :func:`synth.certify.zoh.expm`, one scaling
-per matrix) and their eigenvalues taken by one stacked :func:`numpy.linalg.eigvals` call.  The
-result agrees with :func:`synth.certify.zoh.spectral_radius` to round-off (tests compare them).
+continuous matrices are filled by fancy indexing, discretised by the stacked exponential
+:func:`synth.certify.zoh_plant.expm_stack` (the one :func:`synth.certify.zoh.expm` uses) and
+their eigenvalues taken by one stacked :func:`numpy.linalg.eigvals` call, the
+structural eigenvalue ``z = 1`` of a free common mode deflated exactly as in
+:func:`synth.certify.zoh.eigenvalues`.  The result agrees with
+:func:`synth.certify.zoh.spectral_radius` to round-off (tests compare them).
 """
 
 from __future__ import annotations
@@ -17,38 +19,12 @@ from typing import Any, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from synth.certify.zoh import Termination, _controller_ss
+from synth.certify.zoh import Termination, _controller_ss, common_mode, deflate
+from synth.certify.zoh_plant import expm_stack
 
 Array = NDArray[np.float64]
 
-__all__ = ["batch_expm", "batch_closed_loop", "batch_spectral_radius"]
-
-
-def batch_expm(M: Array) -> Array:
-    """``expm`` of each matrix of a stack ``(g, n, n)``: scaling and squaring of a degree-18 Taylor polynomial.
-
-    Each matrix gets its own scaling ``2^s`` with ``‖M/2^s‖₁ ≤ 1/2`` (truncation below 2e-23
-    relative, as :func:`synth.certify.zoh.expm`).
-
-    Parameters
-    ----------
-    M : ndarray, shape (g, n, n)
-        Real matrices.
-    """
-    norm = np.max(np.sum(np.abs(M), axis=1), axis=1)                       # 1-norms, shape (g,)
-    with np.errstate(divide="ignore"):
-        s = np.where(norm > 0.5, np.ceil(np.log2(np.maximum(norm, 1e-300) / 0.5)), 0.0).astype(int)
-    s = np.maximum(s, 0)
-    X = M / (2.0 ** s)[:, None, None]
-    n = M.shape[-1]
-    eye = np.eye(n)
-    E = np.broadcast_to(eye, M.shape).copy()
-    for j in range(18, 0, -1):
-        E = eye + (X @ E) / j
-    for i in range(int(s.max()) if s.size else 0):
-        sel = s > i
-        E[sel] = E[sel] @ E[sel]
-    return E
+__all__ = ["batch_closed_loop", "batch_eigenvalues", "batch_spectral_radius"]
 
 
 def _fill_arm(A: Array, B: Array, col: int, off: int, m: float, b: float, terms: Sequence[Termination],
@@ -114,7 +90,7 @@ def batch_closed_loop(ctrl: Any, m_m: float, b_m: float, m_s: float, b_s: float,
     _fill_arm(A, Bu, 0, 0, m_m, b_m, [p[0] for p in pairs], nbh)
     _fill_arm(A, Bu, 1, nm, m_s, b_s, [p[1] for p in pairs], nbe)
     T = ctrl.period
-    E = batch_expm(M * T)
+    E = expm_stack(M * T)
     Ad, Bd = E[:, :n, :n], E[:, :n, n:]
     Ac, Bc, Cc, Dc = _controller_ss(ctrl)
     C = np.zeros((2, n))
@@ -126,6 +102,41 @@ def batch_closed_loop(ctrl: Any, m_m: float, b_m: float, m_s: float, b_s: float,
     Phi[:, n:, :n] = Bc @ C
     Phi[:, n:, n:] = Ac
     return Phi
+
+
+def batch_eigenvalues(ctrl: Any, m_m: float, b_m: float, m_s: float, b_s: float,
+                      pairs: Sequence[tuple[Termination, Termination]]) -> NDArray[np.complex128]:
+    """Eigenvalues of the exact closed loops of pairs with one branch layout (as :func:`batch_closed_loop`).
+
+    A pair without ground springs gets its structural ``z = 1`` exactly (first entry) and the
+    other eigenvalues from the deflated matrix (:func:`synth.certify.zoh.deflate`); rows whose
+    matrix is not finite are NaN.
+
+    Parameters
+    ----------
+    ctrl : DiscreteController
+    m_m, b_m, m_s, b_s : float
+        Arm masses (kg) and viscous dampings (N·s/m).
+    pairs : sequence of (Termination, Termination)
+        One branch layout (the same numbers of active branches) for all.
+
+    Returns
+    -------
+    ndarray of complex, shape (len(pairs), n)
+    """
+    phi = batch_closed_loop(ctrl, m_m, b_m, m_s, b_s, pairs)
+    out = np.full(phi.shape[:2], np.nan, dtype=complex)
+    ok = np.all(np.isfinite(phi), axis=(1, 2))
+    free = np.array([p[0].stiffness == 0 and p[1].stiffness == 0 for p in pairs]) & ok
+    plain = ok & ~free
+    if plain.any():
+        out[plain] = np.linalg.eigvals(phi[plain])
+    if free.any():
+        i = int(np.flatnonzero(free)[0])
+        v = common_mode(ctrl, *pairs[i])         # the same vector for every pair of one layout
+        out[free, 0] = 1.0
+        out[free, 1:] = np.linalg.eigvals(deflate(phi[free], np.broadcast_to(v, (int(free.sum()), v.size))))
+    return out
 
 
 def batch_spectral_radius(ctrl: Any, m_m: float, b_m: float, m_s: float, b_s: float,
@@ -151,12 +162,7 @@ def batch_spectral_radius(ctrl: Any, m_m: float, b_m: float, m_s: float, b_s: fl
         key = (sum(x.active for x in h.branches), sum(x.active for x in e.branches))
         groups.setdefault(key, []).append(i)
     for idx in groups.values():
-        Phi = batch_closed_loop(ctrl, m_m, b_m, m_s, b_s, [terms[i] for i in idx])
-        ok = np.all(np.isfinite(Phi), axis=(1, 2))
-        r = np.full(len(idx), math.inf)
-        if ok.any():
-            ev = np.linalg.eigvals(Phi[ok])
-            fin = np.all(np.isfinite(ev), axis=1)
-            r[np.flatnonzero(ok)] = np.where(fin, np.max(np.abs(ev), axis=1), math.inf)
-        out[idx] = r
+        ev = batch_eigenvalues(ctrl, m_m, b_m, m_s, b_s, [terms[i] for i in idx])
+        fin = np.all(np.isfinite(ev), axis=1)
+        out[idx] = np.where(fin, np.max(np.abs(np.nan_to_num(ev)), axis=1), math.inf)
     return out
