@@ -70,8 +70,9 @@ def test_dvrk_design_is_rejected_with_a_confirmed_witness(dvrk_check: subprocess
                         Termination.from_json(w["hand"]), Termination.from_json(w["environment"]))
     assert r > 1 + 1e-9
     assert math.log(r) * 1000 == pytest.approx(w["growth_rate_1_per_s"], rel=1e-3)
-    # without the terminations the loop is stable: it is the passive terminations that destabilise
-    assert spectral_radius(ctrl, PLANT.m_m, PLANT.b_m, PLANT.m_s, PLANT.b_s) < 1
+    # without the terminations the loop is not unstable (the free common mode sits exactly at
+    # z = 1, which spectral_radius deflates exactly): it is the passive terminations that destabilise
+    assert spectral_radius(ctrl, PLANT.m_m, PLANT.b_m, PLANT.m_s, PLANT.b_s) <= 1 + 1e-9
 
 
 def test_check_json_has_the_discrete_block(dvrk_check: subprocess.CompletedProcess[str]) -> None:
