@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
 
 import numpy as np
 import pytest
@@ -117,8 +116,9 @@ def test_stable_designs_resist_random_passive_terminations() -> None:
         done += 1
 
 
-N_UNSTABLE = 30 if os.environ.get("SYNTH_SLOW") else 2
-"""≈ 9 s per design (1.8–22 s measured): the 30-design run only with SYNTH_SLOW=1 (12/12 measured so far)."""
+N_UNSTABLE = 30
+"""Milliseconds per design with the near-closed-form construction (synth.certify.sampled_foster); the
+520-design property test over the issue's full ranges is tests/certify/test_sampled_witness_properties.py."""
 
 
 def test_unstable_designs_get_witnesses() -> None:
