@@ -105,7 +105,7 @@ class Margins:
             n = self.extra_delay_samples
             cap = "≥ " if n >= DELAY_CAP else ""
             parts.append(f"{cap}+{n} sample{'s' if n != 1 else ''} of delay ({1e3 * (self.extra_delay_s or 0.0):.3g} ms)")
-        parts += [f"{name} × {'≥ ' if f >= FACTOR_CAP else ''}{f:.3g}" for name, f in self.gain_factors.items()]
+        parts += [f"{name} × {f:.3g}{' or more' if f >= FACTOR_CAP else ''}" for name, f in self.gain_factors.items()]
         return "these gains stay absolutely stable while " + ", ".join(parts)
 
 

@@ -74,3 +74,11 @@ def test_sentence_names_units(margins):
     s = margins.sentence()
     assert s.startswith("these gains stay absolutely stable while master damping ≥ ")
     assert "N·s/m (−" in s and "samples of delay" in s and "k × " in s
+
+
+def test_sentence_marks_a_capped_factor() -> None:
+    from synth.certify.margins import FACTOR_CAP, Margins
+
+    m = Margins(certified=True, master_damping_min=0.5, master_damping_percent=-50.0, slave_damping_min=0.6,
+                slave_damping_percent=-50.0, gain_factors={"k": FACTOR_CAP, "m_s_ff": 1.3})
+    assert m.sentence().endswith(f"k × {FACTOR_CAP:.3g} or more, m_s_ff × 1.3")
