@@ -31,16 +31,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
+from helpers import REPO as ROOT
 
 
-def _repo() -> Path:
-    here = Path(__file__).resolve().parent
-    while not (here / "pyproject.toml").is_file():
-        here = here.parent
-    return here
-
-
-ROOT = _repo()
 PAPER = ROOT / "problems" / "paper_example.yaml"
 PSM = ROOT / "problems" / "davinci_psm.yaml"
 LIMIT_S = 2.0

@@ -24,16 +24,9 @@ from synth import files
 from synth.cli import main as cli_main
 from synth.errors import InputError
 from synth.spec.load import load_problem
+from helpers import REPO as ROOT
 
 
-def _repo() -> Path:
-    here = Path(__file__).resolve().parent
-    while not (here / "pyproject.toml").is_file():
-        here = here.parent
-    return here
-
-
-ROOT = _repo()
 PAPER = ROOT / "problems" / "paper_example.yaml"
 CAP = files.MAX_INPUT_BYTES
 TOO_BIG = rf"is {CAP + 1} bytes, more than the 1 MiB \({CAP} bytes\) an input file may hold"

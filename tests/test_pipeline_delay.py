@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
@@ -14,16 +13,9 @@ from synth.certify.joint import certify_design
 from synth.model.twoport import joint_gains, plants
 from synth.pipeline import check_joint, solve
 from synth.spec.load import load_problem
+from helpers import REPO
 
 
-def _repo() -> Path:
-    p = Path(__file__).resolve()
-    while not (p / "pyproject.toml").exists():
-        p = p.parent
-    return p
-
-
-REPO = _repo()
 DAVINCI = REPO / "problems" / "davinci_psm.yaml"
 ONE_EXTRA = ["controller.gains.k=200", "controller.gains.w0=30"]   # certified at +1 sample, not at +2
 

@@ -3,7 +3,6 @@ numbers of the whole robot box (masses do not enter η; more damping only helps)
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import pytest
 
@@ -11,16 +10,12 @@ from synth.certify.rules import delay_model_comparison, rule_bounds
 from synth.model.twoport import Plant, plants
 from synth.pipeline import _least_damped
 from synth.spec.load import load_problem
-
-
-def _repo() -> Path:
-    here = Path(__file__).resolve()
-    return next(p for p in here.parents if (p / "pyproject.toml").exists())
+from helpers import REPO
 
 
 @pytest.mark.parametrize("k,w0", [(872.69, 376.9), (500.0, 60.0)])
 def test_least_damped_corner_gives_the_box_numbers(k: float, w0: float) -> None:
-    j = load_problem(_repo() / "problems" / "davinci_psm.yaml").joints[0]
+    j = load_problem(REPO / "problems" / "davinci_psm.yaml").joints[0]
     box = plants(j)
     assert len(box) == 16
     least = _least_damped(box)
@@ -35,7 +30,7 @@ def test_least_damped_corner_gives_the_box_numbers(k: float, w0: float) -> None:
 
 def test_a_corner_with_more_damping_does_not_give_the_box_numbers() -> None:
     """The other side: the box's limit is the least-damped corner's, not any corner's."""
-    j = load_problem(_repo() / "problems" / "davinci_psm.yaml").joints[0]
+    j = load_problem(REPO / "problems" / "davinci_psm.yaml").joints[0]
     box = plants(j)
     damped = max(box, key=lambda p: p.b_m * p.b_s)
     full = rule_bounds(box, 500.0, 60.0, j.controller)

@@ -3,7 +3,6 @@ located sampled boundaries (``design_margins(..., locate=True)``) against certif
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import pytest
 
@@ -11,16 +10,9 @@ from synth.certify.joint import certify_design
 from synth.certify.margins import DELAY_CAP, FACTOR_CAP, design_margins
 from synth.model.twoport import Plant, joint_gains, plants
 from synth.spec.load import load_problem
+from helpers import REPO
 
 
-def _repo() -> Path:
-    p = Path(__file__).resolve()
-    while not (p / "pyproject.toml").exists():
-        p = p.parent
-    return p
-
-
-REPO = _repo()
 CASES = {
     # sampled at 1 kHz, default uncertainty box; m_s_ff's factor is below the cap, b_c's at it
     "sampled": ("davinci_psm.yaml", {"k": 200.0, "w0": 30.0, "m_s_ff": 0.02, "b_c": 1.0}),

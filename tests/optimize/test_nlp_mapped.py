@@ -3,7 +3,6 @@ solves the same problem as the expanded form, and its objective is the numpy obj
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,11 +12,7 @@ from synth.model.objective import objective
 from synth.model.twoport import Gains, plants
 from synth.optimize.data import constraint_grid, design_data, padded
 from synth.spec.load import load_problem
-
-
-def _repo() -> Path:
-    here = Path(__file__).resolve()
-    return next(p for p in here.parents if (p / "pyproject.toml").exists())
+from helpers import REPO
 
 
 GAINS = ("k", "w0", "m_m_ff", "b_m_ff", "m_s_ff", "b_s_ff", "b_c")
@@ -26,7 +21,7 @@ GAINS = ("k", "w0", "m_m_ff", "b_m_ff", "m_s_ff", "b_s_ff", "b_c")
 @pytest.mark.parametrize("metric,robust", [("log", "worst"), ("log", "mean"), ("worst_case", "worst"),
                                            ("relative", "mean")])
 def test_mapped_nlp_equals_the_expanded_one_on_a_16_corner_box(metric: str, robust: str, monkeypatch) -> None:
-    j = load_problem(_repo() / "problems" / "davinci_psm.yaml",
+    j = load_problem(REPO / "problems" / "davinci_psm.yaml",
                      [f"objective.metric={metric}", f"objective.robust={robust}", "objective.points=12"]).joints[0]
     data = design_data(j)
     assert len(data.corners) == 16 > nlpmod.EXPAND_CORNERS

@@ -13,16 +13,7 @@ import pytest
 
 from synth.report import write_report
 from synth.report.robustness import MARGINS_HEADING, margins_blocks
-
-
-def _repo() -> Path:
-    p = Path(__file__).resolve()
-    while not (p / "pyproject.toml").exists():
-        p = p.parent
-    return p
-
-
-REPO = _repo()
+from helpers import REPO
 
 
 @pytest.fixture(scope="module")

@@ -13,16 +13,9 @@ from pathlib import Path
 import pytest
 
 from synth.spec import scenario as S
+from helpers import REPO as ROOT
 
 
-def _repo() -> Path:
-    here = Path(__file__).resolve().parent
-    while not (here / "pyproject.toml").is_file():
-        here = here.parent
-    return here
-
-
-ROOT = _repo()
 DOCS = [ROOT / "README.md", ROOT / "docs" / "problem-format.md"]
 # a spring's name and weight matter only in a problem's environments list (the objective), not in a run
 NOT_IN_A_RUN = {"spring": {"name", "weight"}}
