@@ -97,13 +97,14 @@ def test_interrupt_then_resume_recomputes_nothing_finished(grid_sweep, tmp_path)
 def test_resume_refuses_results_of_a_different_sweep(grid_sweep, tmp_path):
     run_sweep(load_sweep(grid_sweep), tmp_path, workers=0)
     changed = yaml.safe_load(grid_sweep.read_text())
+    same_set = changed["set"]
     changed["set"] = {"controller.gains.k": 900.0}
     other = tmp_path / "changed.yaml"
     other.write_text(yaml.safe_dump(changed))
     with pytest.raises(InputError, match=r"^--resume: the saved results in .* different set"):
         run_sweep(load_sweep(other), tmp_path, workers=0, resume=True)
     # an extended grid resumes: old points kept, new ones solved, points no longer swept dropped
-    changed.pop("set")
+    changed["set"] = same_set
     changed["grid"]["robot.master.damping"] = [2.0, 4.0]
     other.write_text(yaml.safe_dump(changed))
     out = run_sweep(load_sweep(other), tmp_path, workers=0, resume=True)
