@@ -230,7 +230,8 @@ def solve(problem: Problem, method: str = "optimize", simulate: bool = True) -> 
 
 
 def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = True,
-                cache: dict[str, Any] | None = None, start: Gains | None = None, details: bool = True) -> JointResult:
+                cache: dict[str, Any] | None = None, start: Gains | None = None, details: bool = True,
+                quick: bool = False) -> JointResult:
     """One joint of :func:`solve`; ``cache`` lets a sweep keep compiled problems between calls
     and ``start`` (method optimize) warm-starts the optimizer from a neighbouring design.
 
@@ -246,6 +247,9 @@ def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = Tr
     details : bool
         False: only the design, its verdict and objective (the re-solves of
         :mod:`synth.sensitivity`): no baselines, rule limits, delay-model comparison or margins.
+    quick : bool
+        With ``start``: the optimizer's quick warm path first (one start from ``start``, see
+        :func:`synth.optimize.search.optimize_joint`), for the re-solves of :mod:`synth.sensitivity`.
 
     Returns
     -------
@@ -261,7 +265,7 @@ def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = Tr
     else:
         from synth.optimize.search import optimize_joint
 
-        out = optimize_joint(delayed(joint), cache=cache, start=start)   # designed against the extra delay
+        out = optimize_joint(delayed(joint), cache=cache, start=start, quick=quick)   # designed against the extra delay
         gains, status, solver = out.gains, out.status, out.info
     t_solve = time.perf_counter() - t0
     verdict = certify_joint(joint, gains, corner_plants)[0] if gains is not None else None

@@ -15,7 +15,11 @@ is minimised); entries are ranked best first, re-solves without a design last.
 
 The price of robustness is the objective against ``robot.uncertainty.damping`` at
 :data:`CURVE_UNCERTAINTY`, from re-solves of the same joint.  Re-solves are warm-started from
-the design's gains when :func:`~synth.pipeline.solve_joint` accepts ``start=``.
+the design's gains when :func:`~synth.pipeline.solve_joint` accepts ``start=``, through the
+optimizer's quick warm path (``quick=True``: one IPOPT start from the design, no coarse screen;
+the fuller warm path only when that start is not certified).  The curve is chained: each level
+starts from the design of its neighbouring level nearer the problem's own uncertainty (the
+design's), so every step is a small one.
 """
 
 from __future__ import annotations
@@ -31,7 +35,7 @@ from synth.result import JointResult
 from synth.spec.problem import Joint, Problem, gain_bounds
 
 __all__ = ["CURVE_UNCERTAINTY", "DAMPING_FACTOR", "ON_BOUND_REL", "RATE_FACTOR", "Analysis", "Change",
-           "analyse", "changes", "joint_path", "resolve", "timed_analyse"]
+           "analyse", "changes", "curve_chains", "joint_path", "resolve", "timed_analyse"]
 
 DAMPING_FACTOR = 1.5
 """Factor applied to each arm's damping."""
@@ -152,7 +156,7 @@ def _accepts_start() -> bool:
 
 def resolve(problem: Problem, joint: Joint, start: Any = None) -> JointResult:
     """Re-solve one joint (method ``optimize``, no simulation, no baselines or margins: only the
-    design, its verdict and objective), warm-started when possible.
+    design, its verdict and objective), warm-started (quick warm path) when possible.
 
     Parameters
     ----------
@@ -167,6 +171,8 @@ def resolve(problem: Problem, joint: Joint, start: Any = None) -> JointResult:
     JointResult
     """
     if start is not None and _accepts_start():
+        if "quick" in inspect.signature(solve_joint).parameters:
+            return solve_joint(problem, joint, "optimize", simulate=False, start=start, details=False, quick=True)
         return solve_joint(problem, joint, "optimize", simulate=False, start=start, details=False)
     return solve_joint(problem, joint, "optimize", simulate=False, details=False)
 
@@ -220,15 +226,41 @@ def timed_analyse(problem: Problem, joint_result: JointResult) -> Analysis:
         solves += 1
         entries.append(_entry(joint_path(problem, joint, ch.path), ch.value, new, base))
     entries.sort(key=_rank)
-    curve = []
-    for u in CURVE_UNCERTAINTY:
-        unc = joint.robot.uncertainty.model_copy(update={"damping": u})
-        new = resolve(problem, _changed(joint, Change("robot.uncertainty", unc)), start)
-        solves += 1
-        ok = new.verified and math.isfinite(new.objective)
-        curve.append({"uncertainty": u, "objective": _num(new.objective) if ok else None,
-                      "inertia_cancellation": _num(new.inertia_cancellation) if ok else None})
+    points: dict[float, dict[str, Any]] = {}
+    for chain in curve_chains(float(joint.robot.uncertainty.damping)):
+        prev = start
+        for u in chain:
+            unc = joint.robot.uncertainty.model_copy(update={"damping": u})
+            new = resolve(problem, _changed(joint, Change("robot.uncertainty", unc)), prev)
+            solves += 1
+            ok = new.verified and math.isfinite(new.objective)
+            points[u] = {"uncertainty": u, "objective": _num(new.objective) if ok else None,
+                         "inertia_cancellation": _num(new.inertia_cancellation) if ok else None}
+            prev = new.gains if ok and new.gains is not None else prev
+    curve = [points[u] for u in CURVE_UNCERTAINTY]
     return Analysis(entries, curve, time.perf_counter() - t0, solves)
+
+
+def curve_chains(design_uncertainty: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """The order in which the curve's levels are re-solved: outward from the design's own
+    uncertainty, each level warm-started from the one before it in its chain (the first of each
+    chain from the design).
+
+    Parameters
+    ----------
+    design_uncertainty : float
+        ``robot.uncertainty.damping`` of the solved problem.
+
+    Returns
+    -------
+    up : tuple of float
+        The levels ``>= design_uncertainty``, ascending.
+    down : tuple of float
+        The levels below it, descending.
+    """
+    up = tuple(u for u in CURVE_UNCERTAINTY if u >= design_uncertainty)
+    down = tuple(u for u in reversed(CURVE_UNCERTAINTY) if u < design_uncertainty)
+    return up, down
 
 
 def analyse(problem: Problem, joint_result: JointResult) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
