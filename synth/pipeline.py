@@ -248,8 +248,8 @@ def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = Tr
         False: only the design, its verdict and objective (the re-solves of
         :mod:`synth.sensitivity`): no baselines, rule limits, delay-model comparison or margins.
     quick : bool
-        With ``start``: the optimizer's quick warm path first (one start from ``start``, see
-        :func:`synth.optimize.search.optimize_joint`), for the re-solves of :mod:`synth.sensitivity`.
+        With ``start``: the optimizer's quick warm path (:func:`synth.optimize.warm.warm_quick`:
+        one start from ``start``), for the re-solves of :mod:`synth.sensitivity`.
 
     Returns
     -------
@@ -264,8 +264,10 @@ def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = Tr
         status, solver = Status.OPTIMAL, {"backend": "rule (14)", "status": "optimal"}
     else:
         from synth.optimize.search import optimize_joint
+        from synth.optimize.warm import warm_quick
 
-        out = optimize_joint(delayed(joint), cache=cache, start=start, quick=quick)   # designed against the extra delay
+        out = optimize_joint(delayed(joint), cache=cache, start=start,      # designed against the extra delay
+                             warm_first=warm_quick if quick else None)
         gains, status, solver = out.gains, out.status, out.info
     t_solve = time.perf_counter() - t0
     verdict = certify_joint(joint, gains, corner_plants)[0] if gains is not None else None

@@ -139,7 +139,7 @@ class Solved:
 
 
 def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None, start: Gains | None = None,
-                   timings: dict[str, float] | None = None, quick: bool = False) -> Outcome:
+                   timings: dict[str, float] | None = None, warm_first: Callable[..., Any] | None = None) -> Outcome:
     """Most transparent certified gains of one joint.
 
     Parameters
@@ -157,10 +157,8 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None, start: Gai
         Filled with the seconds of each phase (``build``, ``screen``, ``nlp``, ``exchange``,
         ``report``, ``total``; ``warm`` for a warm start), the same numbers as
         ``info["timings_s"]``.
-    quick : bool
-        With ``start``: first the quick warm path (:func:`synth.optimize.warm.warm_quick`: one
-        IPOPT start from ``start``, no coarse screen; the re-solves of :mod:`synth.sensitivity`),
-        and the warm path above only when that is not certified (``info["warm_quick"]``).
+    warm_first : callable, optional
+        With ``start``, replaces the warm path above (:func:`synth.optimize.warm.warm_quick`).
 
     Returns
     -------
@@ -187,10 +185,7 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None, start: Gai
 
     if start is not None:   # warm start: one solve + exchange, checked against a coarse screen
         t = time.perf_counter()
-        from synth.optimize.warm import warm_quick
-
-        warm = warm_quick(joint, data, nlp, box, ctrl, start, omega, size, info) if quick else None
-        warm = _warm(joint, data, nlp, box, ctrl, start, omega, size, info) if warm is None else warm
+        warm = (warm_first or _warm)(joint, data, nlp, box, ctrl, start, omega, size, info)
         timings["warm"] = time.perf_counter() - t
         if warm is not None:
             g, j, v = warm

@@ -1,11 +1,11 @@
-"""The quick warm path of :func:`synth.optimize.search.optimize_joint` (``quick=True``): one
+"""The quick warm path of :func:`synth.optimize.search.optimize_joint` (``warm_first=``): one
 IPOPT start from a given design, refined on the shared constraint sample and exchanged with the
 checker, without the coarse screen and second start that make a sweep row equal a cold solve.
 
 It is what :mod:`synth.sensitivity` re-solves with: each change (a damping ×1.5, the loop rate
 ×2, a relaxed bound, a neighbouring uncertainty level) moves the optimum a little, and the
 contract there is the objective of a fresh solve within 0.5 %.  When the single start is not
-certified, the caller falls back to the fuller warm path.
+certified, the fuller warm path runs.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from synth.model.twoport import Gains, Plant
 from synth.optimize.candidates import candidate, gains_of, in_bounds, noise_ok, vector_of
 from synth.optimize.data import DesignData
 from synth.optimize.dense import dense_violations
-from synth.optimize.search import _exchange, _multistart
+from synth.optimize.search import _exchange, _multistart, _warm
 from synth.spec.problem import Controller, Joint
 
 if TYPE_CHECKING:
@@ -34,13 +34,14 @@ __all__ = ["warm_quick"]
 
 
 def warm_quick(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant], ctrl: Controller, start: Gains,
-                omega: NDArray[np.float64], size: int, info: dict[str, Any]) -> tuple[Gains, float, Verdict] | None:
+               omega: NDArray[np.float64], size: int, info: dict[str, Any]) -> tuple[Gains, float, Verdict] | None:
     """The quick warm path: one IPOPT start from ``start`` (no coarse screen), refined on the
-    shared constraint sample (:func:`_multistart`) and exchanged with the checker; ``start``
-    itself when it is certified here and better.  The certified design and its objective, or
-    None (then the warm path of :func:`~synth.optimize.search.optimize_joint` runs).  A local
-    answer near ``start``: what a re-solve of a slightly changed problem asks
-    (:mod:`synth.sensitivity`), not a sweep row that must equal a cold solve.
+    shared constraint sample and exchanged with the checker as in
+    :func:`~synth.optimize.search.optimize_joint`; ``start`` itself when it is certified here and
+    better.  The certified design and its objective; when that start is not certified, the
+    fuller warm path's answer (two starts after a coarse screen; None when that fails too, and
+    the cold search runs).  A local answer near ``start``: what a re-solve of a slightly changed
+    problem asks (:mod:`synth.sensitivity`), not a sweep row that must equal a cold solve.
 
     Parameters
     ----------
@@ -65,18 +66,19 @@ def warm_quick(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant]
     -------
     tuple of (Gains, float, Verdict) or None
     """
-    nf = len(data.free)
+    nf, omega0 = len(data.free), omega
     solved, iterations, shared_rounds, omega = _multistart(
         data, nlp, [candidate(data, (-1,) * nf, vector_of(start), math.nan, True, "warm")], omega, size)
     r = solved[0]
     quick: dict[str, Any] = {"status": r.return_status, "iterations": iterations[0], "shared_rounds": shared_rounds}
     info["warm_quick"] = quick
+    fuller = (joint, data, nlp, box, ctrl, start, omega0, size, info)
     if not r.status.has_solution:
-        return None
+        return _warm(*fuller)
     g, rounds, v, _ = _exchange(data, nlp, box, ctrl, gains_of(r.gains), omega, size, r)
     quick["exchange_rounds"] = rounds
     if g is None or v is None:
-        return None
+        return _warm(*fuller)
     j = objective(joint, g, box)
     j_start = objective(joint, start, box)
     if j_start < j and in_bounds(data, start) and noise_ok(data, start):
