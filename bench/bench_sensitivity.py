@@ -2,7 +2,8 @@
 cold solves of the same changed problems, in the same process; and the whole of ``solve`` with
 the default uncertainty, margins and sensitivity (the goal: < 5 s cold per joint).
 
-The re-solves are warm-started from the design's gains and skip what only the final design
+The re-solves are warm-started from the design's gains through the optimizer's quick warm path
+(one IPOPT start, no coarse screen; the curve chained level to level) and skip what only the final design
 needs (baselines, rule limits, the delay-model comparison, margins: ``solve_joint(...,
 details=False)``); a cold solve is what ``solve --set <change> --no-simulate`` runs.  Usage:
 ``python bench/bench_sensitivity.py [PROBLEM.yaml]`` (default problems/davinci_psm.yaml); writes
