@@ -71,7 +71,8 @@ if TYPE_CHECKING:
     from synth.optimize.nlp import NlpProblem, NlpResult
     from synth.optimize.screen import Screen
 
-__all__ = ["N_STARTS", "N_SCREEN", "MAX_ROUNDS", "MAX_SHARED", "BEST_RTOL", "CLUSTER", "WARM_SCREEN",
+__all__ = ["N_STARTS", "N_SCREEN", "MAX_ROUNDS", "MAX_SHARED", "BEST_RTOL", "CLUSTER", "START_MARGIN",
+           "WARM_SCREEN",
            "Outcome", "Solved", "optimize_joint"]
 
 N_STARTS = 2
@@ -92,6 +93,10 @@ BEST_RTOL = 1e-6
 
 CLUSTER = np.array([0.92, 0.96, 0.98, 0.99, 1.0, 1.01, 1.02, 1.04, 1.08])
 """Relative spread of the frequencies added around each dip found between samples."""
+
+START_MARGIN = 1e-4
+"""A cold search's further IPOPT start runs only when predicted better than the best objective
+reached by this relative margin (see :func:`_lazy_starts`)."""
 
 WARM_SCREEN = 5.0e5
 """Work budget of the coarse screen that vets a warm start (see :data:`synth.optimize.screen.WORK`)."""
@@ -200,7 +205,10 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None, start: Gai
     # 2. multi-start NLP on a shared, growing constraint sample
     t = time.perf_counter()
     starts = _pick_starts(data, scr)
-    solved, iterations, shared_rounds, omega = _multistart(data, nlp, starts, omega, size)
+    ran, first = _lazy_starts(joint, data, nlp, box, starts, omega, size)
+    skipped = len(starts) - len(ran)
+    starts = ran
+    solved, iterations, shared_rounds, omega = _multistart(data, nlp, starts, omega, size, first=first)
     results = []
     for r in solved:
         g = gains_of(r.gains)
@@ -208,7 +216,7 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None, start: Gai
     timings["nlp"] = time.perf_counter() - t
     good = sorted((x for x in results if math.isfinite(x.objective)), key=lambda x: x.objective)
     best_j = good[0].objective if good else math.inf
-    info["nlp"] = {"starts": len(starts),
+    info["nlp"] = {"starts": len(starts), "starts_skipped": skipped,
                    "starts_reaching_best": sum(1 for x in good if x.objective <= best_j * (1 + BEST_RTOL) + 1e-12),
                    "statuses": [x.result.return_status for x in results],
                    "iterations": iterations, "shared_rounds": shared_rounds,
@@ -359,15 +367,16 @@ def _pick_starts(data: DesignData, scr: Screen) -> list[Candidate]:
 
 
 def _multistart(data: DesignData, nlp: NlpProblem, starts: list[Candidate], omega: NDArray[np.float64],
-                size: int) -> tuple[list[NlpResult], list[int], int, NDArray[np.float64]]:
-    """IPOPT from every start; then, while any distinct solution dips below its constraints
+                size: int, first: list[NlpResult] | None = None) -> tuple[list[NlpResult], list[int], int, NDArray[np.float64]]:
+    """IPOPT from every start (``first``: those solves already made, one per start); then, while any distinct solution dips below its constraints
     between samples (refined dense check), add a cluster of frequencies around each dip and
     re-solve the distinct solutions from themselves, a little deeper inside each round.
 
     Returns the results (one per start), IPOPT iterations per start, the rounds and the grown
     constraint sample.
     """
-    solved = [nlp.solve(data, free_values(data, c.gains), padded(omega, size)) for c in starts]
+    solved = first if first is not None else [nlp.solve(data, free_values(data, c.gains), padded(omega, size))
+                                              for c in starts]
     iterations = [r.iterations for r in solved]
     rounds = 0
     while rounds < MAX_SHARED:
@@ -386,6 +395,32 @@ def _multistart(data: DesignData, nlp: NlpProblem, starts: list[Candidate], omeg
             iterations[i] += r.iterations
             solved = [r if (j == i or _same(data, solved[j], solved[i])) else solved[j] for j in range(len(solved))]
     return solved, iterations, rounds, omega
+
+
+def _lazy_starts(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant], starts: list[Candidate],
+                 omega: NDArray[np.float64], size: int) -> tuple[list[Candidate], list[NlpResult]]:
+    """The cold path's first IPOPT solves, best screen point first.  A further feasible start
+    runs only when it is predicted better than the best objective reached so far: its screen
+    objective less the largest descent an earlier start made from its own screen point (IPOPT's
+    gain over the grid) must lie below that best by :data:`START_MARGIN` (relative).  Starts
+    tied with a run one on the screen are thus skipped; they descend into the same optimum on
+    every shipped and bench problem.  When nothing is feasible all starts run.  Returns the
+    starts that ran and their results, in order."""
+    ran: list[Candidate] = []
+    solved: list[NlpResult] = []
+    best, descent = math.inf, 0.0
+    for c in starts:
+        if c.feasible and ran and math.isfinite(best) and not c.objective - descent < best * (1 - START_MARGIN):
+            continue
+        r = nlp.solve(data, free_values(data, c.gains), padded(omega, size))
+        ran.append(c)
+        solved.append(r)
+        if r.status.has_solution:
+            j = objective(joint, gains_of(r.gains), box)
+            best = min(best, j)
+            if math.isfinite(c.objective):
+                descent = max(descent, c.objective - j)
+    return ran, solved
 
 
 def _same(data: DesignData, a: NlpResult, b: NlpResult, tol: float = 1e-4) -> bool:
