@@ -159,11 +159,12 @@ def _objective(data: DesignData, g: NDArray[np.float64], inner: list[str], x: ND
     s = 1j * data.band[:, None]
     ze = data.env[None, :, 0] * s + data.env[None, :, 1] + data.env[None, :, 2] / s     # (n_band, n_env)
     points = EvalPoints.continuous(data.band, data.tau)
-    per_corner = []
-    for corner in data.corners:
-        t = terms(points, g, corner, inner)
-        z21x = t.z21_at(x)                                                               # (n_x, n_band)
-        zt = t.z11[None, :, None] - (t.z12[None, :] * z21x)[:, :, None] / (t.z22[None, :, None] + ze[None])
-        per_corner.append(metric_values(zt / ze[None], data.metric, data.weight))
-    vals = np.stack(per_corner)
+    # the corner enters z11 and z22 only, additively (m s + b): one set of terms, all corners at once
+    t = terms(points, g, np.zeros(4), inner)
+    c = data.corners
+    z11 = points.mass[None, :] * c[:, 0, None] + c[:, 1, None] + t.z11[None, :]          # (n_corner, n_band)
+    z22 = points.mass[None, :] * c[:, 2, None] + c[:, 3, None] + t.z22[None, :]
+    p = t.z12[None, :] * t.z21_at(x)                                                     # (n_x, n_band)
+    zt = z11[:, None, :, None] - p[None, :, :, None] / (z22[:, None, :, None] + ze[None, None])
+    vals = metric_values(zt / ze[None, None], data.metric, data.weight)                  # (n_corner, n_x)
     return vals.max(axis=0) if data.robust == "worst" else vals.mean(axis=0)
