@@ -70,7 +70,9 @@ def hess_lag(ca: Any, data: DesignData, symbols: tuple[Any, Any, Any], terms: tu
     else:
         alphas, betas = ca.repmat(lam_f / nc, 1, nc), ca.MX.zeros(0, nc)
     mapped = h_c.map("corner_hessians", "serial", nc, [0, 1], [0])    # y, par shared; the Hessians summed
-    h_r = ca.hessian(ca.dot(lam_g[:n_rest], f_rest(ym, pm)), x)[0][:nf, :nf]    # CasADi's own AD of one SX function
+    lam_r = ca.SX.sym("lam_r", n_rest)   # the stability rows' Hessian built in SX (an MX Hessian builds 4x slower)
+    h_rest = ca.Function("stability_hessian", [y, par, lam_r], [ca.hessian(ca.dot(lam_r, f_rest(y, par)), y)[0]])
+    h_r = h_rest(ym, pm, lam_g[:n_rest])
     h_yy = mapped(ym, pm, corners_m, alphas, betas) + h_r
     n_eps = int(xvar.numel()) - nf
     diag = ca.MX.zeros(n_eps, 1)

@@ -16,14 +16,13 @@ The problem is non-convex in ``(k, w0)`` — and its objective ripples in ``k`` 
 damped environment's resonance crosses the discrete band points — so the search is global:
 
 1. **dense screen** (:mod:`synth.optimize.screen`): objective and sampled constraints of every
-   point of a grid over all free gains, vectorised numpy.  (A coarse grid with the convex
-   inner problem of :mod:`synth.optimize.convex` used to seed two more starts; on every shipped
-   problem, the bench problems and the tests the screen's starts alone reach the same or a
-   better certified optimum, so it is no longer run — it cost most of a cold solve.)
+   point of a grid over all free gains, vectorised numpy.  (The convex inner problem of
+   :mod:`synth.optimize.convex` seeded no better start on any shipped, bench or test problem.)
 2. **multi-start NLP**: IPOPT (:mod:`synth.optimize.nlp`) over all free gains from the best
-   non-adjacent screen points (sorted by objective, then grid index: deterministic).  The
-   starts share a constraint sample that grows by exchange wherever a solution dips below its
-   constraints between samples (refined dense evaluation), and are re-solved;
+   non-adjacent screen points (sorted by objective, then grid index: deterministic), each after
+   the first only when predicted better than the optimum reached (:mod:`synth.optimize.starts`).
+   The starts share a constraint sample that grows by exchange wherever a solution dips below
+   its constraints between samples (refined dense evaluation), and are re-solved;
 3. **exchange with the checker**: the best solution goes to the independent checker
    (:func:`synth.certify.joint.certify_design`: the exact sampled-data certificate of the
    discrete controller when ``controller.rate_hz`` is given, else the continuous one); where a
@@ -64,6 +63,7 @@ from synth.optimize.candidates import (Candidate, binding_corner, candidate, fre
                                        noise_ok, vector_of)
 from synth.optimize.data import EXTRA_SLOTS, SAFETY, DesignData, constraint_grid, design_data, padded
 from synth.optimize.dense import dense_violations, explain_infeasible, failing_frequencies
+from synth.optimize.starts import lazy_starts
 from synth.optimize.status import Status
 from synth.spec.problem import Controller, Joint
 
@@ -71,8 +71,7 @@ if TYPE_CHECKING:
     from synth.optimize.nlp import NlpProblem, NlpResult
     from synth.optimize.screen import Screen
 
-__all__ = ["N_STARTS", "N_SCREEN", "MAX_ROUNDS", "MAX_SHARED", "BEST_RTOL", "CLUSTER", "START_MARGIN",
-           "WARM_SCREEN",
+__all__ = ["N_STARTS", "N_SCREEN", "MAX_ROUNDS", "MAX_SHARED", "BEST_RTOL", "CLUSTER", "WARM_SCREEN",
            "Outcome", "Solved", "optimize_joint"]
 
 N_STARTS = 2
@@ -93,10 +92,6 @@ BEST_RTOL = 1e-6
 
 CLUSTER = np.array([0.92, 0.96, 0.98, 0.99, 1.0, 1.01, 1.02, 1.04, 1.08])
 """Relative spread of the frequencies added around each dip found between samples."""
-
-START_MARGIN = 1e-4
-"""A cold search's further IPOPT start runs only when predicted better than the best objective
-reached by this relative margin (see :func:`_lazy_starts`)."""
 
 WARM_SCREEN = 5.0e5
 """Work budget of the coarse screen that vets a warm start (see :data:`synth.optimize.screen.WORK`)."""
@@ -205,9 +200,8 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None, start: Gai
     # 2. multi-start NLP on a shared, growing constraint sample
     t = time.perf_counter()
     starts = _pick_starts(data, scr)
-    ran, first = _lazy_starts(joint, data, nlp, box, starts, omega, size)
-    skipped = len(starts) - len(ran)
-    starts = ran
+    ran, first = lazy_starts(joint, data, nlp, box, starts, omega, size)   # best first; more only if predicted better
+    skipped, starts = len(starts) - len(ran), ran
     solved, iterations, shared_rounds, omega = _multistart(data, nlp, starts, omega, size, first=first)
     results = []
     for r in solved:
@@ -375,8 +369,7 @@ def _multistart(data: DesignData, nlp: NlpProblem, starts: list[Candidate], omeg
     Returns the results (one per start), IPOPT iterations per start, the rounds and the grown
     constraint sample.
     """
-    solved = first if first is not None else [nlp.solve(data, free_values(data, c.gains), padded(omega, size))
-                                              for c in starts]
+    solved = first or [nlp.solve(data, free_values(data, c.gains), padded(omega, size)) for c in starts]
     iterations = [r.iterations for r in solved]
     rounds = 0
     while rounds < MAX_SHARED:
@@ -395,32 +388,6 @@ def _multistart(data: DesignData, nlp: NlpProblem, starts: list[Candidate], omeg
             iterations[i] += r.iterations
             solved = [r if (j == i or _same(data, solved[j], solved[i])) else solved[j] for j in range(len(solved))]
     return solved, iterations, rounds, omega
-
-
-def _lazy_starts(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant], starts: list[Candidate],
-                 omega: NDArray[np.float64], size: int) -> tuple[list[Candidate], list[NlpResult]]:
-    """The cold path's first IPOPT solves, best screen point first.  A further feasible start
-    runs only when it is predicted better than the best objective reached so far: its screen
-    objective less the largest descent an earlier start made from its own screen point (IPOPT's
-    gain over the grid) must lie below that best by :data:`START_MARGIN` (relative).  Starts
-    tied with a run one on the screen are thus skipped; they descend into the same optimum on
-    every shipped and bench problem.  When nothing is feasible all starts run.  Returns the
-    starts that ran and their results, in order."""
-    ran: list[Candidate] = []
-    solved: list[NlpResult] = []
-    best, descent = math.inf, 0.0
-    for c in starts:
-        if c.feasible and ran and math.isfinite(best) and not c.objective - descent < best * (1 - START_MARGIN):
-            continue
-        r = nlp.solve(data, free_values(data, c.gains), padded(omega, size))
-        ran.append(c)
-        solved.append(r)
-        if r.status.has_solution:
-            j = objective(joint, gains_of(r.gains), box)
-            best = min(best, j)
-            if math.isfinite(c.objective):
-                descent = max(descent, c.objective - j)
-    return ran, solved
 
 
 def _same(data: DesignData, a: NlpResult, b: NlpResult, tol: float = 1e-4) -> bool:
