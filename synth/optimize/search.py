@@ -16,14 +16,13 @@ The problem is non-convex in ``(k, w0)`` — and its objective ripples in ``k`` 
 damped environment's resonance crosses the discrete band points — so the search is global:
 
 1. **dense screen** (:mod:`synth.optimize.screen`): objective and sampled constraints of every
-   point of a grid over all free gains, vectorised numpy.  (A coarse grid with the convex
-   inner problem of :mod:`synth.optimize.convex` used to seed two more starts; on every shipped
-   problem, the bench problems and the tests the screen's starts alone reach the same or a
-   better certified optimum, so it is no longer run — it cost most of a cold solve.)
+   point of a grid over all free gains, vectorised numpy.  (The convex inner problem of
+   :mod:`synth.optimize.convex` seeded no better start on any shipped, bench or test problem.)
 2. **multi-start NLP**: IPOPT (:mod:`synth.optimize.nlp`) over all free gains from the best
-   non-adjacent screen points (sorted by objective, then grid index: deterministic).  The
-   starts share a constraint sample that grows by exchange wherever a solution dips below its
-   constraints between samples (refined dense evaluation), and are re-solved;
+   non-adjacent screen points (sorted by objective, then grid index: deterministic), each after
+   the first only when predicted better than the optimum reached (:mod:`synth.optimize.starts`).
+   The starts share a constraint sample that grows by exchange wherever a solution dips below
+   its constraints between samples (refined dense evaluation), and are re-solved;
 3. **exchange with the checker**: the best solution goes to the independent checker
    (:func:`synth.certify.joint.certify_design`: the exact sampled-data certificate of the
    discrete controller when ``controller.rate_hz`` is given, else the continuous one); where a
@@ -32,17 +31,14 @@ damped environment's resonance crosses the discrete band points — so the searc
    and margin hold).  If no NLP solution is certified, the best certified screen point is
    returned as ``OPTIMAL_INACCURATE``.
 
-With a warm ``start`` (a sweep's neighbouring design) two IPOPT starts — it and the best point
-of a coarse screen — go through the same shared-sample refinement and exchange as step 2–3;
-the answer is kept when certified and no worse than that screen's best point, otherwise the
-full search above runs.  (A neighbour's design alone, exchanged directly, landed 0.09 % above
-the cold answer on the shipped damping sweep: the refinement is what makes them equal.)
+With a warm ``start`` (a sweep's neighbouring design) it and the best coarse-screen point go
+through the refinement and exchange of steps 2–3; the answer is kept when certified and no
+worse than that screen's best, else the full search runs (the refinement is what makes warm
+rows equal cold ones: a neighbour's design exchanged directly landed 0.09 % above).
 
 The required margin ``μ`` (``constraints.margin``) is enforced on the sample and checked on a
-refined dense grid; the checker certifies ``μ = 0``.
-
-Compiled problems are kept in ``cache`` keyed by the problem's structure, so sweeps and
-reruns pay the build once.  Nothing here prints; :mod:`synth.pipeline` reports.
+refined dense grid; the checker certifies ``μ = 0``.  Compiled problems are kept in ``cache``
+keyed by the problem's structure (sweeps and reruns build once).  Nothing here prints.
 """
 
 from __future__ import annotations
@@ -64,6 +60,7 @@ from synth.optimize.candidates import (Candidate, binding_corner, candidate, fre
                                        noise_ok, vector_of)
 from synth.optimize.data import EXTRA_SLOTS, SAFETY, DesignData, constraint_grid, design_data, padded
 from synth.optimize.dense import dense_violations, explain_infeasible, failing_frequencies
+from synth.optimize.starts import lazy_starts
 from synth.optimize.status import Status
 from synth.spec.problem import Controller, Joint
 
@@ -202,7 +199,9 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None, start: Gai
     # 2. multi-start NLP on a shared, growing constraint sample
     t = time.perf_counter()
     starts = _pick_starts(data, scr)
-    solved, iterations, shared_rounds, omega = _multistart(data, nlp, starts, omega, size)
+    ran, first = lazy_starts(joint, data, nlp, box, starts, omega, size)   # best first; more only if predicted better
+    skipped, starts = len(starts) - len(ran), ran
+    solved, iterations, shared_rounds, omega = _multistart(data, nlp, starts, omega, size, first=first)
     results = []
     for r in solved:
         g = gains_of(r.gains)
@@ -210,7 +209,7 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None, start: Gai
     timings["nlp"] = time.perf_counter() - t
     good = sorted((x for x in results if math.isfinite(x.objective)), key=lambda x: x.objective)
     best_j = good[0].objective if good else math.inf
-    info["nlp"] = {"starts": len(starts),
+    info["nlp"] = {"starts": len(starts), "starts_skipped": skipped,
                    "starts_reaching_best": sum(1 for x in good if x.objective <= best_j * (1 + BEST_RTOL) + 1e-12),
                    "statuses": [x.result.return_status for x in results],
                    "iterations": iterations, "shared_rounds": shared_rounds,
@@ -361,15 +360,16 @@ def _pick_starts(data: DesignData, scr: Screen) -> list[Candidate]:
 
 
 def _multistart(data: DesignData, nlp: NlpProblem, starts: list[Candidate], omega: NDArray[np.float64],
-                size: int) -> tuple[list[NlpResult], list[int], int, NDArray[np.float64]]:
-    """IPOPT from every start; then, while any distinct solution dips below its constraints
-    between samples (refined dense check), add a cluster of frequencies around each dip and
-    re-solve the distinct solutions from themselves, a little deeper inside each round.
+                size: int, first: list[NlpResult] | None = None
+                ) -> tuple[list[NlpResult], list[int], int, NDArray[np.float64]]:
+    """IPOPT from every start (``first``: those solves, already made); then, while any distinct
+    solution dips below its constraints between samples (refined dense check), add frequencies
+    around each dip and re-solve the distinct solutions from themselves, deeper each round.
 
     Returns the results (one per start), IPOPT iterations per start, the rounds and the grown
     constraint sample.
     """
-    solved = [nlp.solve(data, free_values(data, c.gains), padded(omega, size)) for c in starts]
+    solved = first or [nlp.solve(data, free_values(data, c.gains), padded(omega, size)) for c in starts]
     iterations = [r.iterations for r in solved]
     rounds = 0
     while rounds < MAX_SHARED:
