@@ -117,6 +117,7 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.write(f"{where}: {exc.strerror or exc} (check the path, or choose another --out)\n")
         return EXIT_INPUT
     except KeyboardInterrupt:  # SIGINT, or SIGTERM through _on_sigterm_interrupt
+        sys.unraisablehook = lambda _u: None  # no __del__ noise from a library stopped mid-call (numba's LLVM)
         sys.stderr.write("interrupted\n")
         return EXIT_INTERRUPTED
     finally:
