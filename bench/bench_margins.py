@@ -12,11 +12,8 @@ Run from the repository root: ``python bench/bench_margins.py``; writes ``bench/
 from __future__ import annotations
 
 import statistics
-import sys
 import time
 from pathlib import Path
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from synth.certify.joint import certify_design
 from synth.certify.margins import design_margins

@@ -20,15 +20,12 @@ from __future__ import annotations
 
 import os
 import statistics
-import sys
 import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
 
 REPEAT = 3
 
@@ -96,9 +93,9 @@ def _profile(problem: Any, joint: Any, source: Path) -> None:
         return
     w, c, _ = _cpu(certify_design, box, g, ctl)
     _row("certificate (certify_design)", w, cpu=c)
-    w, c, _ = _cpu(pipeline._baselines, joint, box, g)
+    w, c, _ = _cpu(pipeline.baseline_designs, joint, box, g)
     _row("baselines (2 designs certified)", w, cpu=c)
-    least = getattr(pipeline, "_least_damped", None)
+    from synth.model.twoport import least_damped as least
     for label, plist in (("whole box", box), ("least-damped corner, as solve_joint", least(box) if least else None)):
         if plist is None:
             continue

@@ -28,10 +28,9 @@ def main(argv: list[str]) -> int:
     argv : list of str
         Optional problem file.
     """
-    sys.path.insert(0, str(ROOT))
     from synth.certify.margins import design_margins
     from synth.pipeline import solve, solve_joint
-    from synth.sensitivity import CURVE_UNCERTAINTY, Change, _accepts_start, _changed, changes, timed_analyse
+    from synth.sensitivity import CURVE_UNCERTAINTY, Change, changed_joint, changes, timed_analyse
     from synth.spec.load import load_problem
 
     problem = load_problem(argv[0] if argv else ROOT / "problems" / "davinci_psm.yaml")
@@ -46,8 +45,8 @@ def main(argv: list[str]) -> int:
     design_margins(joint, jr.gains)
     t_margins = time.perf_counter() - t
     a = timed_analyse(problem, jr)
-    jobs = [_changed(joint, c) for c in changes(joint, jr.gains.as_dict())]  # type: ignore[union-attr]
-    jobs += [_changed(joint, Change("robot.uncertainty", joint.robot.uncertainty.model_copy(update={"damping": u})))
+    jobs = [changed_joint(joint, c) for c in changes(joint, jr.gains.as_dict())]  # type: ignore[union-attr]
+    jobs += [changed_joint(joint, Change("robot.uncertainty", joint.robot.uncertainty.model_copy(update={"damping": u})))
              for u in CURVE_UNCERTAINTY]
     t0 = time.perf_counter()
     for j in jobs:
@@ -56,7 +55,7 @@ def main(argv: list[str]) -> int:
     lines = [
         f"{problem.name}: solve (default uncertainty, with margins) {t_solve:.2f} s, of which margins "
         f"{1e3 * t_margins:.1f} ms; sensitivity {a.solves} re-solves "
-        f"({'warm' if _accepts_start() else 'cold: solve_joint has no start='}) {a.seconds:.2f} s",
+        f"(warm) {a.seconds:.2f} s",
         f"the time of the sensitivity re-solves, compared with as many cold solves: {a.seconds:.2f} s against "
         f"{len(jobs)} cold solves {cold:.2f} s, ratio {a.seconds / cold:.2f}",
         f"solve + margins + sensitivity: {t_solve + a.seconds:.2f} s per joint (goal < 5 s cold)",

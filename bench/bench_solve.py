@@ -21,13 +21,10 @@ Goals (issues "sampled certificate" and "speed"): under 2 s cold per joint, at l
 from __future__ import annotations
 
 import statistics
-import sys
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
 GRID = (16, 40)          # points per log gain (k, w0), per linear gain (m_s_ff)
 EXHAUSTIVE = {"paper_example", "davinci_psm"}
 LADDER = ((16, 40), (24, 80), (32, 160))

@@ -25,7 +25,7 @@ from synth.certify.margins import design_margins
 from synth.certify.verdict import Verdict
 from synth.errors import InputError
 from synth.optimize.status import Status
-from synth.model.twoport import Gains, Plant, joint_gains, nominal_plant, plants
+from synth.model.twoport import Gains, Plant, joint_gains, least_damped, nominal_plant, plants
 from synth.model.objective import objective
 from synth.spec.fields import format_value
 from synth.spec.load import require_free_for_solve, require_gains_for_check
@@ -33,7 +33,7 @@ from synth.spec.problem import Joint, Problem, gain_bounds
 from synth.result import Baseline, DesignResult, JointResult
 from synth.certify.rules import delay_model_comparison, paper_rule, rule_bounds
 
-__all__ = ["METHODS", "check_joint", "joint_witness", "at_corner", "simulate_witness", "verdict_summary",
+__all__ = ["METHODS", "baseline_designs", "check_joint", "joint_witness", "at_corner", "simulate_witness", "verdict_summary",
            "check", "solve", "solve_joint", "paper_rules_design", "diagnose"]
 
 METHODS = ("optimize", "paper-rules")
@@ -281,8 +281,8 @@ def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = Tr
     ref = gains if gains is not None else joint_gains(joint, start=True)    # baselines share its k, w0, b_c
     baselines, rules, comparison = (), {}, None
     if details:
-        baselines = _baselines(joint, corner_plants, ref)
-        least = _least_damped(corner_plants)    # the same numbers as the whole box, at 1/16 of the bisection cost
+        baselines = baseline_designs(joint, corner_plants, ref)
+        least = least_damped(corner_plants)    # the same numbers as the whole box, at 1/16 of the bisection cost
         rules = rule_bounds(least, ref.k, ref.w0, ctl).__dict__
         comparison = delay_model_comparison(least, ctl, ref.k, ref.w0, rules["exact"])
     verified = verdict is not None and verdict.absolutely_stable and gains is not None
@@ -323,21 +323,25 @@ def paper_rules_design(corner_plants: list[Plant], ref: Gains) -> Gains:
     return Gains(k=ref.k, w0=ref.w0, m_s_ff=paper_rule(worst, ref.k, ref.w0), b_c=ref.b_c)
 
 
-def _least_damped(corner_plants: list[Plant]) -> list[Plant]:
-    """The one plant that decides the rule limits and both boundary bisections for the whole box.
 
-    Absolute stability depends on the arms only through their dampings — the mass term of
-    ``z11``/``z22`` is imaginary (docs/theory.md §1) and drops out of the sampled criterion
-    (§2b) — and every condition only gets easier as ``b_m`` or ``b_s`` grows, so the box is
-    certified exactly when its least-damped corner is.  The masses kept are the ones the rule
-    limits read (heaviest master, lightest slave), so :func:`rule_bounds` and
-    :func:`delay_model_comparison` give the box's numbers from one certificate per step.
+def baseline_designs(joint: Joint, corner_plants: list[Plant], ref: Gains) -> tuple[Baseline, ...]:
+    """The two baselines a design is compared with, at its ``k``, ``w0`` and ``b_c``.
+
+    ``paper_rules`` (rule (14) at the least-damped corner) and ``no_feedforward``, each with its
+    objective over the box and its own verdict.
+
+    Parameters
+    ----------
+    joint : Joint
+    corner_plants : list of Plant
+        The corners of the robot box.
+    ref : Gains
+        The design whose ``k``, ``w0`` and ``b_c`` the baselines share.
+
+    Returns
+    -------
+    tuple of Baseline
     """
-    return [Plant(max(p.m_m for p in corner_plants), min(p.b_m for p in corner_plants),
-                  min(p.m_s for p in corner_plants), min(p.b_s for p in corner_plants))]
-
-
-def _baselines(joint: Joint, corner_plants: list[Plant], ref: Gains) -> tuple[Baseline, ...]:
     designs = {"paper_rules": paper_rules_design(corner_plants, ref),
                "no_feedforward": Gains(k=ref.k, w0=ref.w0, b_c=ref.b_c)}
     return tuple(Baseline(name, g, objective(joint, g, corner_plants), certify_joint(joint, g, corner_plants)[0])

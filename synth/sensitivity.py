@@ -35,7 +35,7 @@ from synth.result import JointResult
 from synth.spec.problem import Joint, Problem, gain_bounds
 
 __all__ = ["CURVE_UNCERTAINTY", "DAMPING_FACTOR", "ON_BOUND_REL", "RATE_FACTOR", "Analysis", "Change",
-           "analyse", "changes", "curve_chains", "joint_path", "resolve", "timed_analyse"]
+           "analyse", "changed_joint", "changes", "curve_chains", "joint_path", "resolve", "timed_analyse"]
 
 DAMPING_FACTOR = 1.5
 """Factor applied to each arm's damping."""
@@ -138,8 +138,19 @@ def changes(joint: Joint, gains: dict[str, float]) -> list[Change]:
     return out
 
 
-def _changed(joint: Joint, change: Change) -> Joint:
-    """``joint`` with ``change`` set (nested ``model_copy``), validated again."""
+def changed_joint(joint: Joint, change: Change) -> Joint:
+    """``joint`` with ``change`` set (nested ``model_copy``), validated again.
+
+    Parameters
+    ----------
+    joint : Joint
+    change : Change
+        A dotted path inside the joint and its new value.
+
+    Returns
+    -------
+    Joint
+    """
     keys = change.path.split(".")
 
     def put(model: Any, rest: list[str]) -> Any:
@@ -222,7 +233,7 @@ def timed_analyse(problem: Problem, joint_result: JointResult) -> Analysis:
     entries = []
     solves = 0
     for ch in changes(joint, gains):
-        new = resolve(problem, _changed(joint, ch), start)
+        new = resolve(problem, changed_joint(joint, ch), start)
         solves += 1
         entries.append(_entry(joint_path(problem, joint, ch.path), ch.value, new, base))
     entries.sort(key=_rank)
@@ -231,7 +242,7 @@ def timed_analyse(problem: Problem, joint_result: JointResult) -> Analysis:
         prev = start
         for u in chain:
             unc = joint.robot.uncertainty.model_copy(update={"damping": u})
-            new = resolve(problem, _changed(joint, Change("robot.uncertainty", unc)), prev)
+            new = resolve(problem, changed_joint(joint, Change("robot.uncertainty", unc)), prev)
             solves += 1
             ok = new.verified and math.isfinite(new.objective)
             points[u] = {"uncertainty": u, "objective": _num(new.objective) if ok else None,

@@ -7,8 +7,7 @@ from __future__ import annotations
 import pytest
 
 from synth.certify.rules import delay_model_comparison, rule_bounds
-from synth.model.twoport import Plant, plants
-from synth.pipeline import _least_damped
+from synth.model.twoport import Plant, least_damped, plants
 from synth.spec.load import load_problem
 from helpers import REPO
 
@@ -18,7 +17,7 @@ def test_least_damped_corner_gives_the_box_numbers(k: float, w0: float) -> None:
     j = load_problem(REPO / "problems" / "davinci_psm.yaml").joints[0]
     box = plants(j)
     assert len(box) == 16
-    least = _least_damped(box)
+    least = least_damped(box)
     assert least == [Plant(max(p.m_m for p in box), min(p.b_m for p in box), min(p.m_s for p in box),
                            min(p.b_s for p in box))]
     full, one = rule_bounds(box, k, w0, j.controller), rule_bounds(least, k, w0, j.controller)

@@ -9,7 +9,7 @@ import pytest
 
 from synth.pipeline import solve, solve_joint
 from synth.report.robustness import robustness_blocks
-from synth.sensitivity import CURVE_UNCERTAINTY, Change, _changed, changes, joint_path, timed_analyse
+from synth.sensitivity import CURVE_UNCERTAINTY, Change, changed_joint, changes, joint_path, timed_analyse
 from synth.spec.load import load_problem
 
 from helpers import REPO
@@ -124,7 +124,7 @@ def test_changes_relax_bounds_the_design_sits_on() -> None:
 ])
 def test_changed_joint_is_the_set_joint(path: str, value, text: str) -> None:
     j = _joint([])
-    mine = _changed(j, Change(path, value))
+    mine = changed_joint(j, Change(path, value))
     theirs = _joint([f"{path}={text}"])
     assert mine.robot.corners() == theirs.robot.corners()
     assert mine.controller == theirs.controller
@@ -133,7 +133,7 @@ def test_changed_joint_is_the_set_joint(path: str, value, text: str) -> None:
 
 def test_changed_uncertainty_is_the_set_uncertainty() -> None:
     j = _joint([])
-    mine = _changed(j, Change("robot.uncertainty", j.robot.uncertainty.model_copy(update={"damping": 0.32})))
+    mine = changed_joint(j, Change("robot.uncertainty", j.robot.uncertainty.model_copy(update={"damping": 0.32})))
     assert mine.robot.corners() == _joint(["robot.uncertainty.damping=0.32"]).robot.corners()
 
 

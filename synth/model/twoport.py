@@ -46,7 +46,7 @@ from numpy.typing import ArrayLike, NDArray
 from synth.spec.problem import GAIN_NAMES, Environment, Joint, gain_bounds
 
 __all__ = ["Complex", "Gains", "Plant", "TwoPort", "environment_impedance", "band_omega", "joint_gains",
-           "plants", "nominal_plant", "two_port"]
+           "plants", "least_damped", "nominal_plant", "two_port"]
 
 Complex = NDArray[np.complex128]
 
@@ -316,3 +316,26 @@ def two_port(joint: Joint, gains: Gains, plant: Plant | None = None) -> TwoPort:
     """
     return TwoPort(plant or nominal_plant(joint), gains, joint.controller.tau)
 
+
+def least_damped(corner_plants: list[Plant]) -> list[Plant]:
+    """The one plant that decides absolute stability, the rule limits and the boundary bisections
+    for a whole robot box.
+
+    Absolute stability depends on the arms only through their dampings — the mass term of
+    ``z11``/``z22`` is imaginary (docs/theory.md §1) and drops out of the sampled criterion
+    (§2b) — and every condition only gets easier as ``b_m`` or ``b_s`` grows, so the box is
+    certified exactly when its least-damped corner is.  The masses kept are the ones the paper's
+    rule limits read (heaviest master, lightest slave).
+
+    Parameters
+    ----------
+    corner_plants : list of Plant
+        The corners of the box (:func:`plants`).
+
+    Returns
+    -------
+    list of Plant
+        One plant: ``(max m_m, min b_m, min m_s, min b_s)``.
+    """
+    return [Plant(max(p.m_m for p in corner_plants), min(p.b_m for p in corner_plants),
+                  min(p.m_s for p in corner_plants), min(p.b_s for p in corner_plants))]
