@@ -32,7 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from synth.certify.checker import verdict_from
 from synth.certify.verdict import SAMPLED_CLASS, TOL, Condition, Verdict
-from synth.model.controller import DiscreteController, DiscreteFilter
+from synth.model.controller import DiscreteController
 from synth.certify.sampled_polys import ControllerPolys, build_polys, controller_polys, positive_roots
 
 Real = NDArray[np.float64]
@@ -44,38 +44,6 @@ CERTIFICATE_CLASS = SAMPLED_CLASS
 
 _MU_GRID = np.linspace(0.0, 1.0, 120)
 """Unit grid, mapped per design to log-spaced θ for the (non-certifying) normalised margin μ."""
-
-
-def _horner(c: tuple[float, ...], x: NDArray[np.complex128]) -> NDArray[np.complex128]:
-    """``sum c_i x^i`` by Horner's rule (``c`` ascending, short)."""
-    out = np.full(x.shape, c[-1], dtype=complex)
-    for ci in c[-2::-1]:
-        out *= x
-        out += ci
-    return out
-
-
-def _k_entries(ctrl: DiscreteController, theta: Real) -> tuple[NDArray[np.complex128], ...]:
-    """``ctrl.k_entries(theta)`` evaluated with Horner's rule on the same filter coefficients.
-
-    The force laws of :meth:`DiscreteController.k_entries` (``K11 = z^-d (k + b_c D)``,
-    ``K12 = z^-d (k + m_m_ff A + b_m_ff V + b_c D)``, ``K21`` likewise), without the generic
-    polynomial evaluator's overhead; ``D`` is evaluated once when it is ``V``.
-    """
-    zinv = np.exp(-1j * theta)
-
-    def at(f: DiscreteFilter) -> NDArray[np.complex128]:
-        return _horner(f.b, zinv) / _horner(f.a, zinv)
-
-    v, a = at(ctrl.velocity), at(ctrl.acceleration)
-    d = v if ctrl.damper is ctrl.velocity or ctrl.damper == ctrl.velocity else at(ctrl.damper)
-    base = ctrl.k + ctrl.b_c * d
-    k11, k12 = base, base + ctrl.m_m_ff * a + ctrl.b_m_ff * v
-    k21 = base + ctrl.m_s_ff * a + ctrl.b_s_ff * v
-    if ctrl.delay_samples:
-        dl = zinv ** ctrl.delay_samples
-        k11, k12, k21 = dl * k11, dl * k12, dl * k21
-    return k11, k12, k21
 
 
 def sampled_margins(ctrl: DiscreteController, b_m: float, b_s: float,
@@ -258,7 +226,7 @@ def _certify(ctrl: DiscreteController, b_m: float, b_s: float,
     n_re, n_c = th_re.size, cand.size
     th_all = np.concatenate([th_re, cand, cand * (1 - 1e-4), np.minimum(cand * (1 + 1e-4), math.pi),
                              grid, [math.pi, 1e-7 * theta0]])
-    r11, r22, mu, m = _margins(ctrl, b_m, b_s, th_all, _k_entries(ctrl, th_all))
+    r11, r22, mu, m = _margins(ctrl, b_m, b_s, th_all, ctrl.k_entries(th_all))
     # --- 3a / 3b: Re Z22 = Re Z11 + (b_s - b_m), so one minimiser serves both -------------------
     re_dc = float(pl.a1[0] / pl.g[0])
     i_grid = slice(n_re + 3 * n_c, n_re + 3 * n_c + grid.size + 1)       # grid and θ = π

@@ -38,6 +38,15 @@ Complex = NDArray[np.complex128]
 __all__ = ["DiscreteFilter", "DiscreteController", "velocity_filter", "acceleration_filter"]
 
 
+def _horner(c: tuple[float, ...], x: Complex) -> Complex:
+    """``Σ c_i x^i`` by Horner's rule (``c`` ascending and short: no polyval overhead on a hot path)."""
+    out = np.full(x.shape, c[-1], dtype=complex)
+    for ci in c[-2::-1]:
+        out *= x
+        out += ci
+    return out
+
+
 @dataclass(frozen=True)
 class DiscreteFilter:
     """A rational filter in ``z⁻¹``: ``y[n] = Σ b_i x[n-i] - Σ_{i≥1} a_i y[n-i]`` (``a[0] = 1``).
@@ -71,7 +80,7 @@ class DiscreteFilter:
             ``B(z⁻¹) / A(z⁻¹)``, the shape of ``zinv``.
         """
         zinv = np.asarray(zinv, dtype=complex)
-        return np.polynomial.polynomial.polyval(zinv, self.b) / np.polynomial.polynomial.polyval(zinv, self.a)
+        return _horner(self.b, zinv) / _horner(self.a, zinv)
 
     def response(self, omega: ArrayLike) -> Complex:
         """Frequency response at ``omega`` rad/s (``z = exp(jωT)``, ``T = 1/rate_hz``).
@@ -262,8 +271,10 @@ class DiscreteController:
     # -- transfer functions ------------------------------------------------------------------
 
     def _terms(self, zinv: Complex) -> tuple[Complex, Complex, Complex, Complex]:
-        """``(V, A, D, z^-d)`` at ``z⁻¹``."""
-        return self.velocity.at(zinv), self.acceleration.at(zinv), self.damper.at(zinv), zinv ** self.delay_samples
+        """``(V, A, D, z^-d)`` at ``z⁻¹`` (``D`` evaluated once when it is ``V``; ``z^-d`` = 1 without delay)."""
+        v = self.velocity.at(zinv)
+        d = v if self.damper == self.velocity else self.damper.at(zinv)
+        return v, self.acceleration.at(zinv), d, zinv ** self.delay_samples if self.delay_samples else 1.0
 
     def k_entries(self, theta: ArrayLike) -> tuple[Complex, Complex, Complex]:
         """``(K11, K12, K21)`` at ``z = exp(jθ)`` (module docstring: the force laws).
@@ -281,10 +292,8 @@ class DiscreteController:
         """
         zinv = np.exp(-1j * np.asarray(theta, dtype=float))
         v, a, d, dl = self._terms(zinv)
-        k11 = dl * (self.k + self.b_c * d)
-        k12 = dl * (self.k + self.m_m_ff * a + self.b_m_ff * v + self.b_c * d)
-        k21 = dl * (self.k + self.m_s_ff * a + self.b_s_ff * v + self.b_c * d)
-        return k11, k12, k21
+        base = self.k + self.b_c * d
+        return dl * base, dl * (base + self.m_m_ff * a + self.b_m_ff * v), dl * (base + self.m_s_ff * a + self.b_s_ff * v)
 
     def state_space(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """A discrete realisation ``ξ⁺ = A ξ + B y``, ``u = C ξ + D y``.

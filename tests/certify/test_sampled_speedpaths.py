@@ -128,13 +128,24 @@ def test_certificate_with_the_full_root_path_gives_the_same_verdicts(monkeypatch
 # force laws and poles
 
 
+def _polyval_force_laws(c: DiscreteController, th: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The force laws written out with numpy's polyval on the filters' coefficients (the reference)."""
+    zinv = np.exp(-1j * th)
+    pv = np.polynomial.polynomial.polyval
+    v, a, d = (pv(zinv, f.b) / pv(zinv, f.a) for f in (c.velocity, c.acceleration, c.damper))
+    dl = zinv ** c.delay_samples
+    return (dl * (c.k + c.b_c * d), dl * (c.k + c.m_m_ff * a + c.b_m_ff * v + c.b_c * d),
+            dl * (c.k + c.m_s_ff * a + c.b_s_ff * v + c.b_c * d))
+
+
 def test_horner_force_laws_equal_k_entries():
+    # the certificate evaluates the controller's own k_entries (Horner's rule, D = V shared)
     th = np.pi * np.logspace(-7, 0, 500)
     backward = DiscreteFilter((RATE, -RATE), (1.0,), RATE)
     designs = [c for c, _, _ in random_designs(30, seed=5)]
     designs.append(DiscreteController(**{**ctl(k=900.0, b_c=0.3, delay=2).__dict__, "damper": backward}))
     for c in designs:
-        for got, ref in zip(sampled._k_entries(c, th), c.k_entries(th)):
+        for got, ref in zip(c.k_entries(th), _polyval_force_laws(c, th)):
             np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12 * np.max(np.abs(ref)))
 
 
