@@ -24,7 +24,6 @@ design's), so every step is a small one.
 
 from __future__ import annotations
 
-import inspect
 import math
 import time
 from dataclasses import dataclass
@@ -161,10 +160,6 @@ def changed_joint(joint: Joint, change: Change) -> Joint:
     return Joint.model_validate(put(joint, keys).model_dump(exclude_unset=True))
 
 
-def _accepts_start() -> bool:
-    return "start" in inspect.signature(solve_joint).parameters
-
-
 def resolve(problem: Problem, joint: Joint, start: Any = None) -> JointResult:
     """Re-solve one joint (method ``optimize``, no simulation, no baselines or margins: only the
     design, its verdict and objective), warm-started (quick warm path) when possible.
@@ -175,16 +170,14 @@ def resolve(problem: Problem, joint: Joint, start: Any = None) -> JointResult:
     joint : Joint
         The (changed) joint.
     start : Gains, optional
-        Starting gains, passed on when :func:`synth.pipeline.solve_joint` accepts ``start=``.
+        Starting gains of the quick warm path (:func:`synth.pipeline.solve_joint` ``start=``).
 
     Returns
     -------
     JointResult
     """
-    if start is not None and _accepts_start():
-        if "quick" in inspect.signature(solve_joint).parameters:
-            return solve_joint(problem, joint, "optimize", simulate=False, start=start, details=False, quick=True)
-        return solve_joint(problem, joint, "optimize", simulate=False, start=start, details=False)
+    if start is not None:
+        return solve_joint(problem, joint, "optimize", simulate=False, start=start, details=False, quick=True)
     return solve_joint(problem, joint, "optimize", simulate=False, details=False)
 
 

@@ -68,7 +68,7 @@ def test_resolves_take_the_quick_warm_path(analysed, monkeypatch) -> None:
     seen = []
     real = sens.solve_joint
 
-    @functools.wraps(real)                      # keeps the signature resolve() inspects
+    @functools.wraps(real)
     def spy(*args, **kw):
         out = real(*args, **kw)
         seen.append((kw.get("quick"), out.solver.get("warm_start"), "warm_quick" in out.solver))
