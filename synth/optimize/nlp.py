@@ -39,94 +39,47 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from synth.optimize.nlp_result import NlpResult, map_status
 from synth.optimize.status import Status
 from synth.spec.problem import GAIN_NAMES
 from synth.optimize.constraints import noise_nodes
 from synth.optimize.data import SAFETY, DesignData, normaliser
 from synth.optimize.nlp_hessian import hess_lag
 
-__all__ = ["EXPAND_CORNERS", "map_status", "NlpResult", "NlpProblem"]
+__all__ = ["LBFGS_ITER", "LOCAL_OPTIONS", "REMEMBERED", "WARM_OPTIONS", "EXPAND_CORNERS", "map_status", "NlpResult", "NlpProblem"]
+
+LBFGS_ITER = 30
+"""Iterations of a local solve (``NlpProblem.solve(local=True)``) before the exact-Hessian solver
+takes over from its last iterate.
+
+A local solve re-solves a slightly changed problem from a known design (the sensitivity
+re-solves).  There IPOPT's L-BFGS approximation, restarted from the design's primal and dual
+point, needs a third of the exact Hessian's iterations, each cheaper: the problem has 1–5
+variables but hundreds of constraint rows and 16 corners of objective terms, and its
+non-convexity makes the exact Hessian need inertia corrections from the very optimum.  The
+global search keeps the exact Hessian: from its screen starts L-BFGS lands on worse local optima
+(davinci_psm_3dof, +2 %) and stalls where the objective is flat along a gain."""
+
+LOCAL_OPTIONS = {"hessian_approximation": "limited-memory", "acceptable_tol": 1e-5, "acceptable_iter": 3}
+"""IPOPT options of a local solve.  L-BFGS stalls with the dual infeasibility just above 1e-6 in
+the objective's flat directions once the objective has settled (to ~1e-7 relative): a local
+answer is accepted at 1e-5 for 3 iterations."""
+
+REMEMBERED = 64
+"""IPOPT points of certified designs an :class:`NlpProblem` keeps for warm re-solves."""
+
+WARM_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound_push": 1e-6,
+                "warm_start_slack_bound_push": 1e-6, "warm_start_mult_bound_push": 1e-6}
+"""IPOPT options of a solve restarted from an earlier solution's primal and dual point."""
 
 EXPAND_CORNERS = 2
 """Up to this many robot corners the NLP is expanded to one SX graph; above, each corner's
 objective (and its Hessian) is one SX function mapped over the corners in an MX graph."""
-
-_STATUS = {
-    # a solution
-    "Solve_Succeeded": Status.OPTIMAL,
-    "Solved_To_Acceptable_Level": Status.OPTIMAL_INACCURATE,
-    "Feasible_Point_Found": Status.OPTIMAL_INACCURATE,
-    "Search_Direction_Becomes_Too_Small": Status.OPTIMAL_INACCURATE,
-    # no solution exists
-    "Infeasible_Problem_Detected": Status.INFEASIBLE,
-    "Diverging_Iterates": Status.UNBOUNDED,
-    # the solver stopped short
-    "Maximum_Iterations_Exceeded": Status.ITERATION_LIMIT,
-    "Maximum_CpuTime_Exceeded": Status.ITERATION_LIMIT,
-    "Maximum_WallTime_Exceeded": Status.ITERATION_LIMIT,
-    "Restoration_Failed": Status.NUMERICAL_ERROR,
-    "Error_In_Step_Computation": Status.NUMERICAL_ERROR,
-    "Invalid_Number_Detected": Status.NUMERICAL_ERROR,
-    # the problem or the call is wrong
-    "Not_Enough_Degrees_Of_Freedom": Status.ERROR,
-    "Invalid_Problem_Definition": Status.ERROR,
-    "Invalid_Option": Status.ERROR,
-    "Internal_Error": Status.ERROR,
-    # CasADi catches the KeyboardInterrupt that Python's SIGINT (or synth's SIGTERM) handler raises
-    # inside IPOPT's iteration and returns one of these; the NLP here is purely symbolic, so no other
-    # non-IPOPT exception reaches IPOPT.
-    "User_Requested_Stop": Status.INTERRUPTED,
-    "NonIpopt_Exception_Thrown": Status.INTERRUPTED,
-}
-"""IPOPT's ``return_status`` codes -> :class:`~synth.optimize.status.Status`, by category."""
-
-
-def map_status(ipopt_status: str | None) -> Status:
-    """IPOPT's ``return_status`` -> :class:`~synth.optimize.status.Status` (unknown -> ERROR).
-
-    Parameters
-    ----------
-    ipopt_status : str or None
-
-    Returns
-    -------
-    Status
-    """
-    return _STATUS.get(str(ipopt_status), Status.ERROR)
-
-
-@dataclass(frozen=True)
-class NlpResult:
-    """One IPOPT solve.
-
-    Attributes
-    ----------
-    status : Status
-    return_status : str
-        IPOPT's own code.
-    gains : ndarray, shape (7,)
-    objective : float
-        IPOPT's objective value (the metric, aggregated over corners).
-    iterations : int
-    seconds : float
-    """
-
-    status: Status
-    return_status: str
-    gains: NDArray[np.float64]
-    objective: float
-    iterations: int
-    seconds: float
-    primal: NDArray[np.float64] | None = None
-    lam_x: NDArray[np.float64] | None = None
-    lam_g: NDArray[np.float64] | None = None
-
 
 # --- complex arithmetic on (re, im) pairs of SX ---------------------------------------------
 
@@ -279,15 +232,24 @@ class NlpProblem:
         self._n = {"stab": n_stab, "noise": n_noise, "epi": int(gvec.numel()) - n_stab - n_noise}
         xvar = ca.vertcat(ym, eps)
         self.n_free, self.n_eps = nf, int(eps.numel())
-        opts = {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes", "max_iter": 300, "tol": 1e-9,
-                                                "acceptable_tol": 1e-6, "acceptable_iter": 5, "mu_init": 1e-4,
-                                                **(ipopt or {})}}
+        base = {"print_level": 0, "sb": "yes", "max_iter": 300, "tol": 1e-9, "acceptable_tol": 1e-6,
+                "acceptable_iter": 5, "mu_init": 1e-4, **(ipopt or {})}
+        problem = {"x": xvar, "p": pm, "f": goal, "g": gvec}
+        opts: dict[str, Any] = {"print_time": False, "ipopt": base}
         if nc > EXPAND_CORNERS:
             opts["hess_lag"] = hess_lag(ca, data, (y, par, cc), (total, werr), f_rest, xvar, pm, corners_m,
                                         n_stab + n_noise, int(gvec.numel()))
         else:   # few corners: the expanded (SX) form evaluates fastest and builds as fast
             opts["expand"] = True
-        self.solver = ca.nlpsol("synth_design", "ipopt", {"x": xvar, "p": pm, "f": goal, "g": gvec}, opts)
+        self.solver = ca.nlpsol("synth_design", "ipopt", problem, opts)
+        # the local solvers (see solve(local=True)), built on first use: L-BFGS, and L-BFGS restarted
+        # from a solution's primal and dual point with a small barrier
+        lbfgs = {**base, **LOCAL_OPTIONS, "max_iter": min(int(base["max_iter"]), LBFGS_ITER)}
+        self._local: dict[bool, Any] = {}
+        self._points: dict[tuple[float, ...], NlpResult] = {}
+        self._build_local = lambda duals: ca.nlpsol(
+            "synth_design_local", "ipopt", problem,
+            {"print_time": False, "expand": nc <= EXPAND_CORNERS, "ipopt": {**lbfgs, **(WARM_OPTIONS if duals else {})}})
         if self.n_eps:
             worst_c, mean_c = f_start.map(nc)(ym, pm, corners_m)
             self.corner_fn = ca.Function("corner_values", [ym, pm],
@@ -372,7 +334,7 @@ class NlpProblem:
         return np.concatenate([np.asarray(parts[k], dtype=float).ravel() for k in self._order])
 
     def solve(self, data: DesignData, start: NDArray[np.float64], omega: NDArray[np.float64],
-              offset: float = SAFETY, warm: NlpResult | None = None) -> NlpResult:
+              offset: float = SAFETY, warm: NlpResult | None = None, local: bool = False) -> NlpResult:
         """Solve from the free-gain values ``start`` (shape (n_free,)) with constraint
         frequencies ``omega`` (shape (n_omega,)); ``offset`` is the strict-interior distance
         ``ε`` asked of the normalised 3c form (and of 3a/3b).  With ``warm`` (an earlier result
@@ -388,6 +350,10 @@ class NlpProblem:
         offset : float
             Strict-interior distance of the normalised constraints.
         warm : NlpResult, optional
+        local : bool
+            A local re-solve near a known design: IPOPT with an L-BFGS Hessian, restarted from
+            ``warm``'s primal and dual point when it has them; after :data:`LBFGS_ITER`
+            iterations without a solution the exact-Hessian solver continues.
 
         Returns
         -------
@@ -405,13 +371,28 @@ class NlpProblem:
         ubx = np.concatenate([np.ones(self.n_free), np.full(self.n_eps, np.inf)])
         try:
             x0 = warm.primal if warm is not None and warm.primal is not None else np.concatenate([y0, eps0])
+            bounds = {"p": par, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
             solver = self.solver
-            sol = solver(x0=x0, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            if local:
+                duals = (warm is not None and warm.lam_x is not None and warm.lam_g is not None
+                         and len(warm.lam_g) == len(lbg) and len(warm.lam_x) == len(lbx))
+                if duals not in self._local:
+                    self._local[duals] = self._build_local(duals)
+                solver = self._local[duals]
+                if duals:
+                    bounds.update(lam_x0=warm.lam_x, lam_g0=warm.lam_g)   # type: ignore[union-attr]
+            sol = solver(x0=x0, **bounds)
             stats = solver.stats()
             ret = str(stats.get("return_status", "unknown"))
+            iters = int(stats.get("iter_count", 0))
+            if local and not map_status(ret).has_solution and map_status(ret) is not Status.INTERRUPTED:
+                bounds.pop("lam_x0", None), bounds.pop("lam_g0", None)
+                sol = self.solver(x0=np.asarray(sol["x"]).ravel(), **bounds)   # L-BFGS stalled: the exact Hessian
+                stats = self.solver.stats()
+                ret = str(stats.get("return_status", "unknown"))
+                iters += int(stats.get("iter_count", 0))
             x = np.asarray(sol["x"]).ravel()
             f = float(sol["f"])
-            iters = int(stats.get("iter_count", 0))
         except RuntimeError as exc:   # CasADi raises on evaluation errors (NaN in the model)
             if "KeyboardInterrupt" in str(exc):
                 raise KeyboardInterrupt from None
@@ -422,6 +403,35 @@ class NlpProblem:
         gains = data.gains_vector(data.from_unit(x[: self.n_free]))
         return NlpResult(map_status(ret), ret, gains, f, iters, time.perf_counter() - t0, x,
                          np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
+
+    def remember(self, result: NlpResult) -> None:
+        """Keep ``result`` (a solve whose gains were certified) as the IPOPT point of its gains,
+        for :meth:`recall` (the last :data:`REMEMBERED` of them).
+
+        Parameters
+        ----------
+        result : NlpResult
+        """
+        if result.primal is None:
+            return
+        key = tuple(float(x) for x in result.gains)
+        self._points.pop(key, None)
+        self._points[key] = result
+        while len(self._points) > REMEMBERED:
+            self._points.pop(next(iter(self._points)))
+
+    def recall(self, gains: NDArray[np.float64]) -> NlpResult | None:
+        """The remembered IPOPT point whose gains are exactly ``gains`` (shape (7,)), or None.
+
+        Parameters
+        ----------
+        gains : ndarray of float, shape (7,)
+
+        Returns
+        -------
+        NlpResult or None
+        """
+        return self._points.get(tuple(float(x) for x in gains))
 
     def _eps_start(self, data: DesignData, y0: NDArray[np.float64], par: NDArray[np.float64]) -> NDArray[np.float64]:
         if self.n_eps == 0:

@@ -56,20 +56,20 @@ from synth.certify.joint import certify_design
 from synth.model.objective import objective
 from synth.files import jsonable
 from synth.model.twoport import Gains, Plant, plants
-from synth.optimize.candidates import (Candidate, binding_corner, candidate, free_values, gains_of, in_bounds,
-                                       noise_ok, vector_of)
-from synth.optimize.data import EXTRA_SLOTS, SAFETY, DesignData, constraint_grid, design_data, padded
-from synth.optimize.dense import dense_violations, explain_infeasible, failing_frequencies
+from synth.optimize.candidates import Candidate, binding_corner, candidate, gains_of, noise_ok
+from synth.optimize.data import EXTRA_SLOTS, DesignData, constraint_grid, design_data
+from synth.optimize.dense import dense_violations, explain_infeasible
+from synth.optimize.rounds import BEST_RTOL, compiled_nlp, exchange, multistart
 from synth.optimize.starts import lazy_starts
+from synth.optimize.warm import warm_full
 from synth.optimize.status import Status
 from synth.spec.problem import Controller, Joint
 
 if TYPE_CHECKING:
-    from synth.optimize.nlp import NlpProblem, NlpResult
+    from synth.optimize.nlp import NlpResult
     from synth.optimize.screen import Screen
 
-__all__ = ["N_STARTS", "N_SCREEN", "MAX_ROUNDS", "MAX_SHARED", "BEST_RTOL", "CLUSTER", "WARM_SCREEN",
-           "Outcome", "Solved", "optimize_joint"]
+__all__ = ["N_STARTS", "N_SCREEN", "Outcome", "Solved", "optimize_joint"]
 
 N_STARTS = 2
 """Screen points certified as a fallback when no NLP solution is (and the starts when no
@@ -77,21 +77,6 @@ screen point is feasible)."""
 
 N_SCREEN = 3
 """IPOPT starts from the dense numpy screen (best mutually distant feasible points)."""
-
-MAX_ROUNDS = 10
-"""Exchange rounds (checker-driven) before giving up on a candidate."""
-
-MAX_SHARED = 4
-"""Rounds of the multi-start stage's shared sample growth."""
-
-BEST_RTOL = 1e-6
-"""A start 'reaches the best' when its objective is within this relative distance."""
-
-CLUSTER = np.array([0.92, 0.96, 0.98, 0.99, 1.0, 1.01, 1.02, 1.04, 1.08])
-"""Relative spread of the frequencies added around each dip found between samples."""
-
-WARM_SCREEN = 5.0e5
-"""Work budget of the coarse screen that vets a warm start (see :data:`synth.optimize.screen.WORK`)."""
 
 _CACHE: dict[Any, Any] = {}
 
@@ -176,13 +161,13 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None, start: Gai
     from synth.optimize.screen import screen
 
     t = time.perf_counter()
-    nlp = _compiled(cache, ("nlp", data.structure(size), tuple(data.log_scaled(n) for n in data.free)),
-                    lambda: _nlp(data, size))
+    nlp = compiled_nlp(cache, data, size)
+    size = nlp.n_omega
     timings["build"] = time.perf_counter() - t
 
     if start is not None:   # warm start: one solve + exchange, checked against a coarse screen
         t = time.perf_counter()
-        warm = (warm_first or _warm)(joint, data, nlp, box, ctrl, start, omega, size, info)
+        warm = (warm_first or warm_full)(joint, data, nlp, box, ctrl, start, omega, size, info)
         timings["warm"] = time.perf_counter() - t
         if warm is not None:
             g, j, v = warm
@@ -201,7 +186,7 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None, start: Gai
     starts = _pick_starts(data, scr)
     ran, first = lazy_starts(joint, data, nlp, box, starts, omega, size)   # best first; more only if predicted better
     skipped, starts = len(starts) - len(ran), ran
-    solved, iterations, shared_rounds, omega = _multistart(data, nlp, starts, omega, size, first=first)
+    solved, iterations, shared_rounds, omega = multistart(data, nlp, starts, omega, size, first=first)
     results = []
     for r in solved:
         g = gains_of(r.gains)
@@ -222,7 +207,7 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None, start: Gai
     rounds_total = 0
     found: tuple[Gains, float, Verdict, str] | None = None
     for cand in good[:2]:
-        g, rounds, v, w_used = _exchange(data, nlp, box, ctrl, cand.gains, omega, size, cand.result)
+        g, rounds, v, w_used = exchange(data, nlp, box, ctrl, cand.gains, omega, size, cand.result)
         rounds_total += rounds
         if g is not None:
             found = (g, objective(joint, g, box), v, "nlp")
@@ -274,65 +259,6 @@ def _finish(joint: Joint, data: DesignData, box: list[Plant], ctrl: Controller, 
     return Outcome(g, status, float(j), info)
 
 
-def _warm(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant], ctrl: Controller, start: Gains,
-          omega: NDArray[np.float64], size: int, info: dict[str, Any]) -> tuple[Gains, float, Verdict] | None:
-    """The warm path: two IPOPT starts — ``start`` and the best feasible point of a coarse
-    screen (:data:`WARM_SCREEN` of the dense screen's budget) — refined on the same shared,
-    growing constraint sample as the full search (:func:`_multistart`) and sent to the same
-    exchange with the checker.  The certified design and its objective when it is no worse than
-    that screen's best point, else None (the full search runs).
-
-    The second start and the shared refinement are what make a warm answer the cold one: a
-    neighbour's design alone lands in the nearest ripple minimum of ``k``, and the exchange's
-    deeper interior offsets alone cost the last 0.1 % of the objective."""
-    from synth.optimize.screen import screen
-
-    scr = screen(data, omega, work=WARM_SCREEN)
-    predicted = float(scr.objective[scr.feasible].min()) if scr.feasible.any() else math.inf
-    nf = len(data.free)
-    starts = [candidate(data, (-1,) * nf, vector_of(start), math.nan, True, "warm")]
-    if scr.feasible.any():
-        ok = np.flatnonzero(scr.feasible)
-        i = int(ok[np.lexsort((ok, scr.objective[ok]))][0])
-        starts.append(candidate(data, tuple(int(k) for k in scr.index[i]), scr.gains[i], float(scr.objective[i]), True,
-                                "screen"))
-    solved, iterations, shared_rounds, omega = _multistart(data, nlp, starts, omega, size)
-    info["warm"] = {"statuses": [r.return_status for r in solved], "iterations": iterations,
-                    "shared_rounds": shared_rounds, "screen_objective": jsonable(predicted)}
-    scored = sorted(((objective(joint, gains_of(r.gains), box), i, r) for i, r in enumerate(solved)
-                     if r.status.has_solution), key=lambda x: (x[0], x[1]))
-    found: tuple[Gains, float, Verdict] | None = None
-    rounds_total = 0
-    for _, _, r in scored[:2]:
-        g, rounds, v, _ = _exchange(data, nlp, box, ctrl, gains_of(r.gains), omega, size, r)
-        rounds_total += rounds
-        if g is not None and v is not None:
-            found = (g, objective(joint, g, box), v)
-            break
-    info["warm"]["exchange_rounds"] = rounds_total
-    if found is None:
-        return None
-    g, j, v = found
-    j_start = objective(joint, start, box)
-    if j_start < j:   # the start itself, when certified here (the exchange's interior offset costs a little)
-        v_start = certify_design(box, start, ctrl)
-        margin_ok = data.margin == 0 or dense_violations(data, start, omega)[1] >= -1e-9
-        if v_start.absolutely_stable and noise_ok(data, start) and margin_ok and in_bounds(data, start):
-            g, j, v = start, j_start, v_start
-            info["warm"]["kept_start"] = True
-    info["warm"]["objective"] = jsonable(j)
-    if not j <= predicted * (1 + BEST_RTOL):
-        return None
-    best_j = scored[0][0]
-    reaching = sum(1 for x in scored if x[0] <= best_j * (1 + BEST_RTOL) + 1e-12)
-    info["warm_start"] = True
-    info["starts"], info["starts_reaching_best"], info["exchange_rounds"] = len(starts), reaching, rounds_total
-    info["nlp"] = {"starts": len(starts), "starts_reaching_best": reaching, "statuses": info["warm"]["statuses"],
-                   "iterations": iterations, "shared_rounds": shared_rounds,
-                   "objectives": [jsonable(x[0]) for x in scored]}
-    return g, j, v
-
-
 # --------------------------------------------------------------------------------------------
 # stages
 
@@ -359,92 +285,7 @@ def _pick_starts(data: DesignData, scr: Screen) -> list[Candidate]:
     return chosen
 
 
-def _multistart(data: DesignData, nlp: NlpProblem, starts: list[Candidate], omega: NDArray[np.float64],
-                size: int, first: list[NlpResult] | None = None
-                ) -> tuple[list[NlpResult], list[int], int, NDArray[np.float64]]:
-    """IPOPT from every start (``first``: those solves, already made); then, while any distinct
-    solution dips below its constraints between samples (refined dense check), add frequencies
-    around each dip and re-solve the distinct solutions from themselves, deeper each round.
-
-    Returns the results (one per start), IPOPT iterations per start, the rounds and the grown
-    constraint sample.
-    """
-    solved = first or [nlp.solve(data, free_values(data, c.gains), padded(omega, size)) for c in starts]
-    iterations = [r.iterations for r in solved]
-    rounds = 0
-    while rounds < MAX_SHARED:
-        live = _distinct(data, solved)
-        new = [dense_violations(data, gains_of(solved[i].gains), omega, below=-1e-6)[0] for i in live]
-        new_w = np.unique(np.concatenate(new)) if new else np.zeros(0)
-        if new_w.size and len(omega) + CLUSTER.size * new_w.size <= size:
-            new_w = np.unique(np.outer(new_w, CLUSTER).ravel())   # a cluster: the dip moves a little
-        if not new_w.size or len(omega) + new_w.size > size:
-            break
-        omega = np.union1d(omega, new_w)
-        rounds += 1
-        offset = SAFETY * 10.0 ** min(rounds, 2)
-        for i in live:   # duplicates of a solution follow it
-            r = nlp.solve(data, free_values(data, solved[i].gains), padded(omega, size), offset=offset, warm=solved[i])
-            iterations[i] += r.iterations
-            solved = [r if (j == i or _same(data, solved[j], solved[i])) else solved[j] for j in range(len(solved))]
-    return solved, iterations, rounds, omega
-
-
-def _same(data: DesignData, a: NlpResult, b: NlpResult, tol: float = 1e-4) -> bool:
-    """True when two NLP results hold the same free gains (unit-box distance below ``tol``)."""
-    ya, yb = data.to_unit(free_values(data, a.gains)), data.to_unit(free_values(data, b.gains))
-    return a.status == b.status and float(np.max(np.abs(ya - yb), initial=0.0)) < tol
-
-
-def _distinct(data: DesignData, solved: list[NlpResult]) -> list[int]:
-    """Indices of the solved starts that carry a solution, one per distinct design."""
-    keep: list[int] = []
-    for i, r in enumerate(solved):
-        if r.status.has_solution and not any(_same(data, r, solved[j]) for j in keep):
-            keep.append(i)
-    return keep
-
-
-def _exchange(data: DesignData, nlp: NlpProblem, box: list[Plant], ctrl: Controller, g: Gains, omega: NDArray[np.float64],
-              size: int, last: NlpResult | None = None) -> tuple[Gains | None, int, Verdict | None, NDArray[np.float64]]:
-    """Certify ``g``; while the checker (or the noise limit) rejects it, add the frequencies
-    where it fails and re-solve from it.  Returns (certified gains or None, rounds, verdict,
-    final constraint frequencies)."""
-    w = np.array(omega, dtype=float)
-    v = None
-    for rounds in range(MAX_ROUNDS + 1):
-        v = certify_design(box, g, ctrl)
-        dense, worst = dense_violations(data, g, w)
-        margin_ok = data.margin == 0 or worst >= -1e-9
-        if v.absolutely_stable and noise_ok(data, g) and margin_ok:
-            return g, rounds, v, w
-        if rounds == MAX_ROUNDS:
-            break
-        new = np.union1d(failing_frequencies(v, w) if not v.absolutely_stable else np.zeros(0), dense)
-        if data.sampled:   # the verdict's frequencies are θ·rate_hz, θ ∈ (0, π]
-            new = np.setdiff1d(np.unique(np.minimum(new, math.pi * data.rate_hz)), w)
-        if len(w) + len(new) > size or not new.size:
-            break
-        w = np.union1d(w, new)
-        offset = SAFETY * 10.0 ** min(rounds + 1, 2)    # a little deeper inside each round
-        r = nlp.solve(data, free_values(data, vector_of(g)), padded(w, size), offset=offset, warm=last)
-        if not r.status.has_solution:
-            break
-        g, last = gains_of(r.gains), r
-    return None, MAX_ROUNDS, v, w
-
-
 # --------------------------------------------------------------------------------------------
 # helpers
 
 
-def _nlp(data: DesignData, size: int) -> NlpProblem:
-    from synth.optimize.nlp import NlpProblem
-
-    return NlpProblem(data, size)
-
-
-def _compiled(cache: dict[Any, Any], key: Any, build: Callable[[], Any]) -> Any:
-    if key not in cache:
-        cache[key] = build()
-    return cache[key]

@@ -21,16 +21,20 @@ from synth.certify.joint import certify_design
 from synth.files import jsonable
 from synth.model.objective import objective
 from synth.model.twoport import Gains, Plant
-from synth.optimize.candidates import candidate, gains_of, in_bounds, noise_ok, vector_of
-from synth.optimize.data import DesignData
+from synth.optimize.candidates import candidate, free_values, gains_of, in_bounds, noise_ok, vector_of
+from synth.optimize.data import DesignData, padded
 from synth.optimize.dense import dense_violations
-from synth.optimize.search import _exchange, _multistart, _warm
+from synth.optimize.rounds import BEST_RTOL, exchange, multistart
 from synth.spec.problem import Controller, Joint
 
 if TYPE_CHECKING:
     from synth.optimize.nlp import NlpProblem
 
-__all__ = ["warm_quick"]
+__all__ = ["WARM_SCREEN", "warm_full", "warm_quick"]
+
+WARM_SCREEN = 5.0e5
+"""Work budget of the coarse screen that vets a warm start (see :data:`synth.optimize.screen.WORK`)."""
+
 
 
 def warm_quick(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant], ctrl: Controller, start: Gains,
@@ -67,18 +71,22 @@ def warm_quick(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant]
     tuple of (Gains, float, Verdict) or None
     """
     nf, omega0 = len(data.free), omega
-    solved, iterations, shared_rounds, omega = _multistart(
-        data, nlp, [candidate(data, (-1,) * nf, vector_of(start), math.nan, True, "warm")], omega, size)
+    known = nlp.recall(vector_of(start))      # the start's own IPOPT point, when this process solved it
+    first = nlp.solve(data, free_values(data, vector_of(start)), padded(omega, size), warm=known, local=True)
+    solved, iterations, shared_rounds, omega = multistart(
+        data, nlp, [candidate(data, (-1,) * nf, vector_of(start), math.nan, True, "warm")], omega, size,
+        first=[first], local=True)
     r = solved[0]
-    quick: dict[str, Any] = {"status": r.return_status, "iterations": iterations[0], "shared_rounds": shared_rounds}
+    quick: dict[str, Any] = {"status": r.return_status, "iterations": iterations[0], "shared_rounds": shared_rounds,
+                             "duals": known is not None}
     info["warm_quick"] = quick
     fuller = (joint, data, nlp, box, ctrl, start, omega0, size, info)
     if not r.status.has_solution:
-        return _warm(*fuller)
-    g, rounds, v, _ = _exchange(data, nlp, box, ctrl, gains_of(r.gains), omega, size, r)
+        return warm_full(*fuller)
+    g, rounds, v, _ = exchange(data, nlp, box, ctrl, gains_of(r.gains), omega, size, r, local=True)
     quick["exchange_rounds"] = rounds
     if g is None or v is None:
-        return _warm(*fuller)
+        return warm_full(*fuller)
     j = objective(joint, g, box)
     j_start = objective(joint, start, box)
     if j_start < j and in_bounds(data, start) and noise_ok(data, start):
@@ -91,4 +99,87 @@ def warm_quick(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant]
     info["starts"], info["starts_reaching_best"], info["exchange_rounds"] = 1, 1, rounds
     info["nlp"] = {"starts": 1, "starts_reaching_best": 1, "statuses": [r.return_status], "iterations": iterations,
                    "shared_rounds": shared_rounds, "objectives": [jsonable(j)]}
+    return g, j, v
+
+
+def warm_full(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant], ctrl: Controller, start: Gains,
+          omega: NDArray[np.float64], size: int, info: dict[str, Any]) -> tuple[Gains, float, Verdict] | None:
+    """The warm path: two IPOPT starts — ``start`` and the best feasible point of a coarse
+    screen (:data:`WARM_SCREEN` of the dense screen's budget) — refined on the same shared,
+    growing constraint sample as the full search (:func:`~synth.optimize.rounds.multistart`) and sent to the same
+    exchange with the checker.  The certified design and its objective when it is no worse than
+    that screen's best point, else None (the full search runs).
+
+    The second start and the shared refinement are what make a warm answer the cold one: a
+    neighbour's design alone lands in the nearest ripple minimum of ``k``, and the exchange's
+    deeper interior offsets alone cost the last 0.1 % of the objective.
+
+    Parameters
+    ----------
+    joint : Joint
+    data : DesignData
+        ``design_data(joint)``.
+    nlp : NlpProblem
+        The compiled problem of ``data``'s structure.
+    box : list of Plant
+        The corners of the robot box.
+    ctrl : Controller
+    start : Gains
+        The neighbouring design.
+    omega : ndarray of float
+        The initial constraint sample, rad/s.
+    size : int
+        Constraint slots of ``nlp``.
+    info : dict
+        Filled with ``warm`` and, when the answer is kept, the warm-start fields.
+
+    Returns
+    -------
+    tuple of (Gains, float, Verdict) or None
+    """
+    from synth.optimize.screen import screen
+
+    scr = screen(data, omega, work=WARM_SCREEN)
+    predicted = float(scr.objective[scr.feasible].min()) if scr.feasible.any() else math.inf
+    nf = len(data.free)
+    starts = [candidate(data, (-1,) * nf, vector_of(start), math.nan, True, "warm")]
+    if scr.feasible.any():
+        ok = np.flatnonzero(scr.feasible)
+        i = int(ok[np.lexsort((ok, scr.objective[ok]))][0])
+        starts.append(candidate(data, tuple(int(k) for k in scr.index[i]), scr.gains[i], float(scr.objective[i]), True,
+                                "screen"))
+    solved, iterations, shared_rounds, omega = multistart(data, nlp, starts, omega, size)
+    info["warm"] = {"statuses": [r.return_status for r in solved], "iterations": iterations,
+                    "shared_rounds": shared_rounds, "screen_objective": jsonable(predicted)}
+    scored = sorted(((objective(joint, gains_of(r.gains), box), i, r) for i, r in enumerate(solved)
+                     if r.status.has_solution), key=lambda x: (x[0], x[1]))
+    found: tuple[Gains, float, Verdict] | None = None
+    rounds_total = 0
+    for _, _, r in scored[:2]:
+        g, rounds, v, _ = exchange(data, nlp, box, ctrl, gains_of(r.gains), omega, size, r)
+        rounds_total += rounds
+        if g is not None and v is not None:
+            found = (g, objective(joint, g, box), v)
+            break
+    info["warm"]["exchange_rounds"] = rounds_total
+    if found is None:
+        return None
+    g, j, v = found
+    j_start = objective(joint, start, box)
+    if j_start < j:   # the start itself, when certified here (the exchange's interior offset costs a little)
+        v_start = certify_design(box, start, ctrl)
+        margin_ok = data.margin == 0 or dense_violations(data, start, omega)[1] >= -1e-9
+        if v_start.absolutely_stable and noise_ok(data, start) and margin_ok and in_bounds(data, start):
+            g, j, v = start, j_start, v_start
+            info["warm"]["kept_start"] = True
+    info["warm"]["objective"] = jsonable(j)
+    if not j <= predicted * (1 + BEST_RTOL):
+        return None
+    best_j = scored[0][0]
+    reaching = sum(1 for x in scored if x[0] <= best_j * (1 + BEST_RTOL) + 1e-12)
+    info["warm_start"] = True
+    info["starts"], info["starts_reaching_best"], info["exchange_rounds"] = len(starts), reaching, rounds_total
+    info["nlp"] = {"starts": len(starts), "starts_reaching_best": reaching, "statuses": info["warm"]["statuses"],
+                   "iterations": iterations, "shared_rounds": shared_rounds,
+                   "objectives": [jsonable(x[0]) for x in scored]}
     return g, j, v
