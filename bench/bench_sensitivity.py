@@ -12,6 +12,7 @@ details=False)``); a cold solve is what ``solve --set <change> --no-simulate`` r
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from pathlib import Path
@@ -34,9 +35,9 @@ def main(argv: list[str]) -> int:
     from synth.spec.load import load_problem
 
     problem = load_problem(argv[0] if argv else ROOT / "problems" / "davinci_psm.yaml")
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     jr = solve(problem, simulate=False).joints[0]          # includes the margins of the design
-    t_solve = time.perf_counter() - t0
+    t_solve, c_solve = time.perf_counter() - t0, time.process_time() - c0
     if not jr.verified:
         print("no verified design; nothing to analyse")
         return 1
@@ -44,21 +45,25 @@ def main(argv: list[str]) -> int:
     t = time.perf_counter()
     design_margins(joint, jr.gains)
     t_margins = time.perf_counter() - t
+    c0 = time.process_time()
     a = timed_analyse(problem, jr)
+    c_sens = time.process_time() - c0
     jobs = [changed_joint(joint, c) for c in changes(joint, jr.gains.as_dict())]  # type: ignore[union-attr]
     jobs += [changed_joint(joint, Change("robot.uncertainty", joint.robot.uncertainty.model_copy(update={"damping": u})))
              for u in CURVE_UNCERTAINTY]
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for j in jobs:
         solve_joint(problem, j, "optimize", simulate=False)
-    cold = time.perf_counter() - t0
+    cold, c_cold = time.perf_counter() - t0, time.process_time() - c0
     lines = [
         f"{problem.name}: solve (default uncertainty, with margins) {t_solve:.2f} s, of which margins "
         f"{1e3 * t_margins:.1f} ms; sensitivity {a.solves} re-solves "
         f"(warm) {a.seconds:.2f} s",
         f"the time of the sensitivity re-solves, compared with as many cold solves: {a.seconds:.2f} s against "
-        f"{len(jobs)} cold solves {cold:.2f} s, ratio {a.seconds / cold:.2f}",
-        f"solve + margins + sensitivity: {t_solve + a.seconds:.2f} s per joint (goal < 5 s cold)",
+        f"{len(jobs)} cold solves {cold:.2f} s, ratio {a.seconds / cold:.2f} (process CPU: {c_sens:.2f} s against "
+        f"{c_cold:.2f} s, ratio {c_sens / c_cold:.2f})",
+        f"solve + margins + sensitivity: {t_solve + a.seconds:.2f} s per joint, {c_solve + c_sens:.2f} s process CPU "
+        f"(goal < 5 s cold); load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores",
     ]
     text = "\n".join(lines)
     print(text)
