@@ -25,6 +25,7 @@ from synth.optimize.candidates import candidate, free_values, gains_of, in_bound
 from synth.optimize.data import DesignData, padded
 from synth.optimize.dense import dense_violations
 from synth.optimize.rounds import BEST_RTOL, exchange, multistart
+from synth.optimize.starts import lazy_starts
 from synth.spec.problem import Controller, Joint
 
 if TYPE_CHECKING:
@@ -104,15 +105,19 @@ def warm_quick(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant]
 
 def warm_full(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant], ctrl: Controller, start: Gains,
           omega: NDArray[np.float64], size: int, info: dict[str, Any]) -> tuple[Gains, float, Verdict] | None:
-    """The warm path: two IPOPT starts — ``start`` and the best feasible point of a coarse
-    screen (:data:`WARM_SCREEN` of the dense screen's budget) — refined on the same shared,
-    growing constraint sample as the full search (:func:`~synth.optimize.rounds.multistart`) and sent to the same
-    exchange with the checker.  The certified design and its objective when it is no worse than
-    that screen's best point, else None (the full search runs).
+    """The warm path: IPOPT from ``start`` and, when the screen predicts it better than what
+    ``start`` reached, from the best feasible point of a coarse screen (:data:`WARM_SCREEN` of the
+    dense screen's budget; :func:`~synth.optimize.starts.lazy_starts`' rule) — refined on the same
+    shared, growing constraint sample as the full search (:func:`~synth.optimize.rounds.multistart`)
+    and sent to the same exchange with the checker.  The certified design and its objective when
+    it is no worse than that screen's best point, else None (the full search runs).
 
-    The second start and the shared refinement are what make a warm answer the cold one: a
-    neighbour's design alone lands in the nearest ripple minimum of ``k``, and the exchange's
-    deeper interior offsets alone cost the last 0.1 % of the objective.
+    The screen's start and the shared refinement are what make a warm answer the cold one: a
+    neighbour's design alone can land in the nearest ripple minimum of ``k`` (then the screen
+    predicts better and its start runs, or the answer is worse than the screen and the full
+    search runs), and the exchange's deeper interior offsets alone cost the last 0.1 % of the
+    objective.  On the 24 warm points of problems/sweep_damping.yaml the screen's start never
+    reached below the neighbour's, and the screen predicted above it every time (by 0.3–10 %).
 
     Parameters
     ----------
@@ -148,7 +153,9 @@ def warm_full(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant],
         i = int(ok[np.lexsort((ok, scr.objective[ok]))][0])
         starts.append(candidate(data, tuple(int(k) for k in scr.index[i]), scr.gains[i], float(scr.objective[i]), True,
                                 "screen"))
-    solved, iterations, shared_rounds, omega = multistart(data, nlp, starts, omega, size)
+    # the screen's point runs only when the screen predicts it better than what the start reached
+    starts, first = lazy_starts(joint, data, nlp, box, starts, omega, size)
+    solved, iterations, shared_rounds, omega = multistart(data, nlp, starts, omega, size, first=first)
     info["warm"] = {"statuses": [r.return_status for r in solved], "iterations": iterations,
                     "shared_rounds": shared_rounds, "screen_objective": jsonable(predicted)}
     scored = sorted(((objective(joint, gains_of(r.gains), box), i, r) for i, r in enumerate(solved)
