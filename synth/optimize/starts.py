@@ -35,7 +35,8 @@ relative margin."""
 
 
 def lazy_starts(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant], starts: list[Candidate],
-                omega: NDArray[np.float64], size: int) -> tuple[list[Candidate], list[NlpResult]]:
+                omega: NDArray[np.float64], size: int, first: NlpResult | None = None
+                ) -> tuple[list[Candidate], list[NlpResult]]:
     """IPOPT from ``starts`` in order, skipping those not predicted better (module docstring).
 
     Parameters
@@ -53,6 +54,8 @@ def lazy_starts(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant
         Constraint frequencies, rad/s.
     size : int
         Constraint-frequency slots of ``nlp``.
+    first : NlpResult, optional
+        The solve from ``starts[0]``, already made.
 
     Returns
     -------
@@ -67,7 +70,7 @@ def lazy_starts(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant
     for c in starts:
         if c.feasible and ran and math.isfinite(best) and not c.objective - descent < best * (1 - START_MARGIN):
             continue
-        r = nlp.solve(data, free_values(data, c.gains), padded(omega, size))
+        r = first if first is not None and not ran else nlp.solve(data, free_values(data, c.gains), padded(omega, size))
         ran.append(c)
         solved.append(r)
         if r.status.has_solution:

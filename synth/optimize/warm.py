@@ -153,8 +153,12 @@ def warm_full(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant],
         i = int(ok[np.lexsort((ok, scr.objective[ok]))][0])
         starts.append(candidate(data, tuple(int(k) for k in scr.index[i]), scr.gains[i], float(scr.objective[i]), True,
                                 "screen"))
+    # the neighbour's design: a local solve from its own IPOPT point when this process solved it;
     # the screen's point runs only when the screen predicts it better than what the start reached
-    starts, first = lazy_starts(joint, data, nlp, box, starts, omega, size)
+    known = nlp.recall(vector_of(start))
+    pre = nlp.solve(data, free_values(data, vector_of(start)), padded(omega, size), warm=known, local=True) \
+        if known is not None else None
+    starts, first = lazy_starts(joint, data, nlp, box, starts, omega, size, first=pre)
     solved, iterations, shared_rounds, omega = multistart(data, nlp, starts, omega, size, first=first)
     info["warm"] = {"statuses": [r.return_status for r in solved], "iterations": iterations,
                     "shared_rounds": shared_rounds, "screen_objective": jsonable(predicted)}
