@@ -130,13 +130,17 @@ def felt_dynamics(trace: "Trace", coulomb: bool = True) -> tuple[float, float, f
 
 
 def _smooth(x: Array, trace: "Trace", cutoff_hz: float = 20.0) -> Array:
-    """Zero-phase 4th-order Butterworth low-pass (removes the hold's ripple before a fit)."""
-    from scipy.signal import butter, sosfiltfilt
+    """Zero-phase 4th-order Butterworth low-pass (removes the hold's ripple before a fit).
+
+    :func:`synth.sim.filters.lowpass_filtfilt`: scipy.signal's ``sosfiltfilt(butter(4, …))``
+    without the ~0.6 s import of scipy.signal.
+    """
+    from synth.sim.filters import lowpass_filtfilt
 
     fs = 1.0 / float(trace.t[1] - trace.t[0])
     if cutoff_hz >= 0.45 * fs or x.size < 30:
         return x
-    return sosfiltfilt(butter(4, cutoff_hz, fs=fs, output="sos"), x)
+    return lowpass_filtfilt(x, cutoff_hz, fs)
 
 
 def friction_felt(with_friction: "Trace", without: "Trace") -> float:
