@@ -43,10 +43,11 @@ class Figure:
 
 
 def _new(rows: int, height: float, width: float = 8.0, cols: int = 1, top: float = 0.32) -> tuple[Any, Any]:
-    """A figure with fixed margins in inches (a layout engine would cost ~0.3 s per figure)."""
+    """A figure with fixed margins in inches (a layout engine would cost ~0.3 s per figure), at
+    :data:`DPI` from the start (text is laid out once, at the resolution it is drawn at)."""
     from matplotlib.figure import Figure as MplFigure
 
-    fig = MplFigure(figsize=(width, height))
+    fig = MplFigure(figsize=(width, height), dpi=DPI)
     fig.subplots_adjust(left=0.8 / width, right=1 - 0.12 / width, bottom=0.48 / height, top=1 - top / height,
                         hspace=0.28 / (height / rows), wspace=0.25)
     axes = fig.subplots(rows, cols, sharex=True, sharey=cols > 1, squeeze=False)
@@ -54,12 +55,85 @@ def _new(rows: int, height: float, width: float = 8.0, cols: int = 1, top: float
 
 
 def _png(fig: Any) -> bytes:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    """The figure drawn once on an Agg canvas at :data:`DPI`, as PNG bytes (RGB when opaque).
 
-    FigureCanvasAgg(fig)
+    Minor ticks without labels become one marker line per axis (:func:`_flat_minor_ticks`), and
+    titles keep their place above the axes (no search for overlapping tick labels); both draw
+    the same pixels as matplotlib's own path, at a fraction of its cost.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from PIL import Image
+
+    canvas = FigureCanvasAgg(fig)
+    fig.set_dpi(DPI)
+    canvas.get_renderer().mathtext_parser = _mathtext_parser()   # parsed once per process, not per figure
+    _flat_minor_ticks(fig)
+    for ax in fig.axes:
+        ax._autotitlepos = False   # the titles sit at the top of the axes: nothing is drawn above them
+    canvas.draw()
+    rgba = np.asarray(canvas.buffer_rgba())
+    image = Image.fromarray(rgba[..., :3] if bool((rgba[..., 3] == 255).all()) else rgba)
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
+    image.save(buf, format="png", dpi=(DPI, DPI))
     return buf.getvalue()
+
+
+_PARSER: list[Any] = []
+
+
+def _mathtext_parser() -> Any:
+    """One mathtext parser for every figure: its cache of parsed ``$...$`` strings (tick labels
+    such as ``$10^{2}$``, legend entries) is kept per parser, and each new Agg renderer makes its own."""
+    if not _PARSER:
+        from matplotlib.mathtext import MathTextParser
+
+        _PARSER.append(MathTextParser("path"))
+    return _PARSER[0]
+
+
+def _flat_minor_ticks(fig: Any) -> None:
+    """Replace the unlabelled minor ticks of the figure's log and symlog axes by one marker line each.
+
+    Matplotlib builds five artists per tick (two marks, a grid line, two labels) and lays each
+    out at every draw; a log axis has ~8 minor ticks a decade.  The marks are drawn with the
+    tick's own marker, size, width, colour and transform, so the pixels are the same.  An axis
+    whose minor ticks carry labels (less than a decade shown) keeps matplotlib's ticks.  Shared
+    axes share their locator, so every axis's ticks are found before any locator is replaced.
+    """
+    from matplotlib import rcParams
+    from matplotlib.lines import TICKDOWN, TICKLEFT, TICKRIGHT, TICKUP, Line2D
+    from matplotlib.ticker import NullLocator
+
+    marks = []
+    for ax in fig.axes:
+        for name, axis in (("x", ax.xaxis), ("y", ax.yaxis)):
+            if axis.get_scale() not in ("log", "symlog") or isinstance(axis.get_minor_locator(), NullLocator):
+                continue
+            tr = axis.get_transform()
+            lo, hi = sorted(tr.transform(np.asarray(axis.get_view_interval(), dtype=float)))
+            locs = np.asarray(axis.get_minorticklocs(), dtype=float)
+            t = tr.transform(locs)
+            eps = 1e-10 * max(abs(hi - lo), 1e-300)   # matplotlib's own tolerance at the view's ends
+            locs = locs[np.isfinite(t) & (t >= lo - eps) & (t <= hi + eps)]
+            fmt = axis.get_minor_formatter()
+            fmt.set_locs(locs)
+            if any(fmt(v, i) for i, v in enumerate(locs)):
+                continue
+            marks.append((ax, name, axis, locs))
+    for ax, name, axis, locs in marks:
+        axis.set_minor_locator(NullLocator())
+        if not len(locs) or not rcParams["xtick.minor.bottom" if name == "x" else "ytick.minor.left"]:
+            continue
+        direction = rcParams[f"{name}tick.direction"]
+        marker = {("x", "out"): TICKDOWN, ("x", "in"): TICKUP, ("y", "out"): TICKLEFT, ("y", "in"): TICKRIGHT}.get(
+            (name, direction), "|" if name == "x" else "_")
+        colour = rcParams[f"{name}tick.color"]
+        zeros = np.zeros(len(locs))
+        xy = (locs, zeros) if name == "x" else (zeros, locs)
+        transform = ax.get_xaxis_transform(which="tick1") if name == "x" else ax.get_yaxis_transform(which="tick1")
+        ax.add_artist(Line2D(*xy, transform=transform, linestyle="none", marker=marker, color=colour,
+                             markeredgecolor=colour, markersize=rcParams[f"{name}tick.minor.size"],
+                             markeredgewidth=rcParams[f"{name}tick.minor.width"], clip_on=False, zorder=2.0))
 
 
 def _band(ax: Any, band: tuple[float, float]) -> None:

@@ -1,0 +1,148 @@
+"""Benchmark: ``python cli.py solve problems/davinci_psm.yaml`` end to end, as a user runs it.
+
+Each command runs as a fresh subprocess (interpreter start-up, imports, numba's cache load,
+the search, the simulation, the reports and the tables all count), median of ``REPEAT`` runs,
+after one untimed warm-up run (numba's on-disk cache and matplotlib's font cache filled):
+
+* with sensitivity (the default), ``--no-sensitivity``, ``--no-simulate --no-report`` and
+  ``--no-simulate --no-report --no-sensitivity``; ``cli.py --help``;
+* the baseline, measured in the same run: ``python -c "import numpy"`` (the start-up every command
+  pays), so the ratios compare machines and loads;
+* the issue's goals (#12): the whole command ≤ 2.0 s, and ≤ 1.0 s with ``--no-simulate --no-report``;
+* one ``--no-sensitivity`` run split into phases, timed inside the subprocess by wrapping the
+  functions the CLI calls (start-up and the first imports; load; the search and certificate; the
+  simulation, numba's start-up included; report content, figures and the three writes; the tables).
+
+Prints seconds and the load average; asserts nothing.  Also writes ``bench/out/bench_end_to_end.txt``.
+Run from anywhere: ``python bench/bench_end_to_end.py``.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from contextlib import redirect_stdout
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+REPEAT = 3
+PROBLEM = "problems/davinci_psm.yaml"
+VARIANTS: tuple[tuple[str, tuple[str, ...], float | None], ...] = (
+    ("solve (simulation, reports, sensitivity)", (), 2.0),
+    ("solve --no-sensitivity", ("--no-sensitivity",), 2.0),
+    ("solve --no-simulate --no-report", ("--no-simulate", "--no-report"), 1.0),
+    ("solve --no-simulate --no-report --no-sensitivity", ("--no-simulate", "--no-report", "--no-sensitivity"), 1.0),
+)
+"""(label, extra arguments, the issue's goal in seconds)."""
+
+# The phase probe: runs the CLI's main() in this subprocess with the functions it calls wrapped.
+PROBE = r"""
+import sys, time, json
+T0 = time.perf_counter()
+laps = {}
+def wrap(mod, name, label):
+    f = getattr(mod, name)
+    def timed(*a, **k):
+        t = time.perf_counter()
+        try:
+            return f(*a, **k)
+        finally:
+            laps[label] = laps.get(label, 0.0) + time.perf_counter() - t
+    setattr(mod, name, timed)
+import synth.cli as cli
+t = time.perf_counter(); import synth.spec.load, synth.pipeline; laps["import synth.pipeline"] = time.perf_counter() - t
+import synth.spec.load as load, synth.pipeline as pipeline, synth.optimize.search as search
+wrap(load, "load_problem", "load problem")
+wrap(pipeline, "solve", "solve (total)")
+wrap(search, "optimize_joint", "  search (optimize_joint)")
+t = time.perf_counter(); import synth.sim.experiments as ex; laps["import synth.sim.experiments"] = time.perf_counter() - t
+wrap(ex, "verification_metrics", "  simulation (verification_metrics)")
+t = time.perf_counter(); import synth.report as report, synth.report.content as content, synth.report.figures as figures
+laps["import synth.report"] = time.perf_counter() - t
+wrap(report, "write_report", "reports (3 formats, total)")
+wrap(content, "build", "  report content")
+wrap(figures, "render", "  report figures")
+wrap(cli, "_with_sensitivity", "sensitivity")
+import synth.console as console
+wrap(console, "solve_tables", "tables")
+code = cli.main(sys.argv[1:])
+laps["wall in main()"] = time.perf_counter() - T0
+sys.stderr.write("PHASES " + json.dumps(laps) + "\n")
+sys.exit(code)
+"""
+
+
+def _wall(cmd: list[str]) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(cmd, cwd=ROOT, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return time.perf_counter() - t0
+
+
+def _median(cmd: list[str]) -> tuple[float, list[float]]:
+    runs = [_wall(cmd) for _ in range(REPEAT)]
+    return statistics.median(runs), runs
+
+
+def _load() -> str:
+    return "{:.2f} {:.2f} {:.2f}".format(*os.getloadavg())
+
+
+def _phases(out: Path) -> dict[str, float]:
+    proc = subprocess.run([sys.executable, "-c", PROBE, "solve", PROBLEM, "--no-sensitivity", "--out", str(out)],
+                          cwd=ROOT, check=True, capture_output=True, text=True)
+    line = next(x for x in proc.stderr.splitlines() if x.startswith("PHASES "))
+    return json.loads(line.removeprefix("PHASES "))
+
+
+def run() -> None:
+    """Print the end-to-end figures (one run of the whole benchmark)."""
+    py = sys.executable
+    print(f"{PROBLEM}, median of {REPEAT} subprocess runs each; load average at start {_load()} on {os.cpu_count()} cores")
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "out"
+        solve = [py, "cli.py", "solve", PROBLEM, "--out", str(out)]
+        _wall(solve + ["--no-sensitivity"])             # warm-up: numba's cache, matplotlib's font cache
+        base, base_runs = _median([py, "-c", "import numpy"])
+        label = 'baseline: python -c "import numpy"'
+        print(f"  {label:<52} {base:7.3f} s   (runs {', '.join(f'{r:.2f}' for r in base_runs)})")
+        t, _ = _median([py, "cli.py", "--help"])
+        print(f"  {'cli.py --help':<52} {t:7.3f} s  {t / base:5.1f}× baseline")
+        for label, extra, goal in VARIANTS:
+            t, runs = _median(solve + list(extra))
+            verdict = "" if goal is None else f"  goal ≤ {goal:.1f} s: {'met' if t <= goal else 'not met'}"
+            print(f"  {label:<52} {t:7.3f} s  {t / base:5.1f}× baseline  (runs {', '.join(f'{r:.2f}' for r in runs)})"
+                  f"{verdict}")
+        phases = _phases(Path(tmp) / "phases")
+    wall = phases.pop("wall in main()")
+    print(f"phases of one `solve --no-sensitivity` run (timed inside the process; {wall:.3f} s from the first "
+          "import of synth.cli to the exit; interpreter start-up not included):")
+    for k, v in phases.items():
+        print(f"  {k:<52} {v:7.3f} s")
+    print(f"load average at end {_load()}")
+
+
+def main() -> None:
+    """Run the benchmark and save its output to ``bench/out/bench_end_to_end.txt``."""
+    buf = io.StringIO()
+
+    class Tee(io.TextIOBase):
+        def write(self, s: str) -> int:
+            sys.__stdout__.write(s)
+            sys.__stdout__.flush()
+            return buf.write(s)
+
+    with redirect_stdout(Tee()):
+        run()
+    out_dir = ROOT / "bench" / "out"
+    out_dir.mkdir(exist_ok=True)
+    (out_dir / "bench_end_to_end.txt").write_text(buf.getvalue(), encoding="utf-8")
+
+
+if __name__ == "__main__":
+    main()
