@@ -18,7 +18,7 @@ from typing import Any
 from synth import units
 from synth.report.content import JointReport, Report
 from synth.report.figures import Figure
-from synth.report.robustness import robustness_blocks
+from synth.report.robustness import CURVE_KEY, robustness_blocks
 from synth.report.source import recheck_alerts
 from synth.report.verdicts import metric_label as _metric_label, verdict_blocks
 
@@ -187,7 +187,9 @@ def joint_blocks(j: JointReport, figs: list[Figure]) -> list[Block]:
                          "RMS / largest magnitude, in dB and in degrees."))
         out.append(transparency_table(d))
     out += verdict_blocks(d)
-    out += robustness_blocks(d)
+    curve = next((f for f in figs if f.key == CURVE_KEY), None)
+    out += robustness_blocks(d, curve)
+    figs = [f for f in figs if f.key != CURVE_KEY]
     frequency = [f for f in figs if not f.key.startswith("scenario-")]
     time = [f for f in figs if f.key.startswith("scenario-")]
     if frequency:

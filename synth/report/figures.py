@@ -8,7 +8,6 @@ labelled with its unit, the objective band is shaded.
 
 from __future__ import annotations
 
-import io
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -55,85 +54,10 @@ def _new(rows: int, height: float, width: float = 8.0, cols: int = 1, top: float
 
 
 def _png(fig: Any) -> bytes:
-    """The figure drawn once on an Agg canvas at :data:`DPI`, as PNG bytes (RGB when opaque).
+    """The figure as PNG bytes at :data:`DPI` (:func:`synth.report.canvas.png`)."""
+    from synth.report.canvas import png
 
-    Minor ticks without labels become one marker line per axis (:func:`_flat_minor_ticks`), and
-    titles keep their place above the axes (no search for overlapping tick labels); both draw
-    the same pixels as matplotlib's own path, at a fraction of its cost.
-    """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from PIL import Image
-
-    canvas = FigureCanvasAgg(fig)
-    fig.set_dpi(DPI)
-    canvas.get_renderer().mathtext_parser = _mathtext_parser()   # parsed once per process, not per figure
-    _flat_minor_ticks(fig)
-    for ax in fig.axes:
-        ax._autotitlepos = False   # the titles sit at the top of the axes: nothing is drawn above them
-    canvas.draw()
-    rgba = np.asarray(canvas.buffer_rgba())
-    image = Image.fromarray(rgba[..., :3] if bool((rgba[..., 3] == 255).all()) else rgba)
-    buf = io.BytesIO()
-    image.save(buf, format="png", dpi=(DPI, DPI))
-    return buf.getvalue()
-
-
-_PARSER: list[Any] = []
-
-
-def _mathtext_parser() -> Any:
-    """One mathtext parser for every figure: its cache of parsed ``$...$`` strings (tick labels
-    such as ``$10^{2}$``, legend entries) is kept per parser, and each new Agg renderer makes its own."""
-    if not _PARSER:
-        from matplotlib.mathtext import MathTextParser
-
-        _PARSER.append(MathTextParser("path"))
-    return _PARSER[0]
-
-
-def _flat_minor_ticks(fig: Any) -> None:
-    """Replace the unlabelled minor ticks of the figure's log and symlog axes by one marker line each.
-
-    Matplotlib builds five artists per tick (two marks, a grid line, two labels) and lays each
-    out at every draw; a log axis has ~8 minor ticks a decade.  The marks are drawn with the
-    tick's own marker, size, width, colour and transform, so the pixels are the same.  An axis
-    whose minor ticks carry labels (less than a decade shown) keeps matplotlib's ticks.  Shared
-    axes share their locator, so every axis's ticks are found before any locator is replaced.
-    """
-    from matplotlib import rcParams
-    from matplotlib.lines import TICKDOWN, TICKLEFT, TICKRIGHT, TICKUP, Line2D
-    from matplotlib.ticker import NullLocator
-
-    marks = []
-    for ax in fig.axes:
-        for name, axis in (("x", ax.xaxis), ("y", ax.yaxis)):
-            if axis.get_scale() not in ("log", "symlog") or isinstance(axis.get_minor_locator(), NullLocator):
-                continue
-            tr = axis.get_transform()
-            lo, hi = sorted(tr.transform(np.asarray(axis.get_view_interval(), dtype=float)))
-            locs = np.asarray(axis.get_minorticklocs(), dtype=float)
-            t = tr.transform(locs)
-            eps = 1e-10 * max(abs(hi - lo), 1e-300)   # matplotlib's own tolerance at the view's ends
-            locs = locs[np.isfinite(t) & (t >= lo - eps) & (t <= hi + eps)]
-            fmt = axis.get_minor_formatter()
-            fmt.set_locs(locs)
-            if any(fmt(v, i) for i, v in enumerate(locs)):
-                continue
-            marks.append((ax, name, axis, locs))
-    for ax, name, axis, locs in marks:
-        axis.set_minor_locator(NullLocator())
-        if not len(locs) or not rcParams["xtick.minor.bottom" if name == "x" else "ytick.minor.left"]:
-            continue
-        direction = rcParams[f"{name}tick.direction"]
-        marker = {("x", "out"): TICKDOWN, ("x", "in"): TICKUP, ("y", "out"): TICKLEFT, ("y", "in"): TICKRIGHT}.get(
-            (name, direction), "|" if name == "x" else "_")
-        colour = rcParams[f"{name}tick.color"]
-        zeros = np.zeros(len(locs))
-        xy = (locs, zeros) if name == "x" else (zeros, locs)
-        transform = ax.get_xaxis_transform(which="tick1") if name == "x" else ax.get_yaxis_transform(which="tick1")
-        ax.add_artist(Line2D(*xy, transform=transform, linestyle="none", marker=marker, color=colour,
-                             markeredgecolor=colour, markersize=rcParams[f"{name}tick.minor.size"],
-                             markeredgewidth=rcParams[f"{name}tick.minor.width"], clip_on=False, zorder=2.0))
+    return png(fig, DPI)
 
 
 def _band(ax: Any, band: tuple[float, float]) -> None:
@@ -156,9 +80,12 @@ def _design_legend(ax: Any, keys: list[str], loc: str = "lower left") -> None:
 
 
 def render(context: Any) -> list[Figure]:
-    """Every figure of one joint: Bode, transparency error and margins, then one per scenario trace.
+    """Every figure of one joint: Bode, transparency error and margins, one per scenario trace,
+    then the price-of-robustness curve of a verified, analysed joint (key ``robustness-curve``).
 
-    A figure that cannot be drawn is skipped with a note appended to ``context.notes``.
+    Drawn once per joint and kept with the report (:mod:`synth.report`), so HTML and Markdown
+    embed the same PNG bytes.  A figure that cannot be drawn is skipped with a note appended to
+    ``context.notes``.
 
     Parameters
     ----------
@@ -172,6 +99,8 @@ def render(context: Any) -> list[Figure]:
     """
     from matplotlib import rc_context
 
+    from synth.report.canvas import quiet_gc
+
     out: list[Figure] = []
     jobs: list[tuple[str, Any]] = []
     c = context.curves
@@ -181,7 +110,14 @@ def render(context: Any) -> list[Figure]:
     for name, tr in (context.traces or {}).items():
         metrics = ((context.data or {}).get("experiments") or {}).get(name)  # the numbers the table beside it shows
         jobs.append((f"scenario {name}", lambda name=name, tr=tr, m=metrics: experiment(name, tr, m)))
-    with rc_context(STYLE):
+    d = context.data or {}
+    r = d.get("robustness") or {}
+    if d.get("verified") and r.get("curve"):   # the figure of "What limits this design" (synth.report.robustness)
+        from synth.report.robustness import curve_figure
+
+        jobs.append(("price of robustness", lambda: curve_figure(r["curve"], r.get("damping_uncertainty"),
+                                                                d.get("objective"), d.get("metric"))))
+    with rc_context(STYLE), quiet_gc():
         for what, job in jobs:
             try:
                 out.append(job())

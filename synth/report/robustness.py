@@ -13,9 +13,13 @@ from typing import Any
 
 from synth import units
 from synth.certify.margins import DELAY_CAP, FACTOR_CAP
+from synth.report.canvas import quiet_gc
 from synth.report.figures import COLOURS, STYLE, Figure, _new, _png
 
-__all__ = ["MARGINS_HEADING", "curve_figure", "margins_blocks", "robustness_blocks"]
+__all__ = ["CURVE_KEY", "MARGINS_HEADING", "curve_figure", "margins_blocks", "robustness_blocks"]
+
+CURVE_KEY = "robustness-curve"
+"""Key of the price-of-robustness figure (drawn with a joint's other figures, shown in its section)."""
 
 MARGINS_HEADING = "these gains stay absolutely stable while …"
 """Heading of the margins table (the same words as the margins line of ``solve`` and ``check``)."""
@@ -55,7 +59,7 @@ def curve_figure(curve: list[dict[str, Any]], design_uncertainty: float | None,
     """
     from matplotlib import rc_context
 
-    with rc_context(STYLE):
+    with rc_context(STYLE), quiet_gc():
         fig, axes = _new(1, 3.0, width=6.0)
         ax = axes[0]
         pts = [(100 * p["uncertainty"], p["objective"]) for p in curve if p.get("objective") is not None]
@@ -76,7 +80,7 @@ def curve_figure(curve: list[dict[str, Any]], design_uncertainty: float | None,
         png = _png(fig)
     caption = ("Objective of designs re-solved at each damping uncertainty (lower is more transparent); "
                "the dashed line marks the uncertainty the chosen design was certified for.")
-    return Figure("robustness-curve", "Price of robustness", caption, png)
+    return Figure(CURVE_KEY, "Price of robustness", caption, png)
 
 
 def _signed(pct: float) -> str:
@@ -126,7 +130,7 @@ def margins_blocks(d: dict[str, Any]) -> list[Block]:
              "the robot box; result.json joints[].margins.")]
 
 
-def robustness_blocks(d: dict[str, Any]) -> list[Block]:
+def robustness_blocks(d: dict[str, Any], figure: Figure | None = None) -> list[Block]:
     """The joint's margins table and "What limits this design" section: a ranked table and the curve figure.
 
     Parameters
@@ -134,6 +138,9 @@ def robustness_blocks(d: dict[str, Any]) -> list[Block]:
     d : dict
         The joint's report data (:mod:`synth.report.content`); its ``robustness`` entry holds
         ``sensitivity``, ``curve`` and ``damping_uncertainty``.
+    figure : Figure, optional
+        The curve figure already drawn (:func:`synth.report.figures.render` draws it once per
+        joint for every format); drawn here when not given.
 
     Returns
     -------
@@ -159,8 +166,8 @@ def robustness_blocks(d: dict[str, Any]) -> list[Block]:
                     rows, f"Design objective {_fmt(d.get('objective'))}; result.json joints[].sensitivity."))
     if curve:
         try:
-            out.append(("figure", curve_figure(curve, r.get("damping_uncertainty"), d.get("objective"),
-                                               d.get("metric"))))
+            out.append(("figure", figure or curve_figure(curve, r.get("damping_uncertainty"), d.get("objective"),
+                                                         d.get("metric"))))
         except Exception as exc:  # a figure that cannot be drawn must not sink the report
             out.append(("alert", "note", f"price of robustness: figure not drawn ({type(exc).__name__}: {exc})"))
     return out
