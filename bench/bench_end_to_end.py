@@ -44,27 +44,34 @@ VARIANTS: tuple[tuple[str, tuple[str, ...], float | None], ...] = (
 # The phase probe: runs the CLI's main() in this subprocess with the functions it calls wrapped.
 PROBE = r"""
 import sys, time, json
-T0 = time.perf_counter()
+T0, C0 = time.perf_counter(), time.process_time()
 laps = {}
+class lap:
+    def __init__(self, label): self.label = label
+    def __enter__(self): self.t, self.c = time.perf_counter(), time.process_time()
+    def __exit__(self, *exc):
+        w, c = laps.get(self.label, (0.0, 0.0))
+        laps[self.label] = (w + time.perf_counter() - self.t, c + time.process_time() - self.c)
 def wrap(mod, name, label):
     f = getattr(mod, name)
     def timed(*a, **k):
-        t = time.perf_counter()
-        try:
+        with lap(label):
             return f(*a, **k)
-        finally:
-            laps[label] = laps.get(label, 0.0) + time.perf_counter() - t
     setattr(mod, name, timed)
-import synth.cli as cli
-t = time.perf_counter(); import synth.spec.load, synth.pipeline; laps["import synth.pipeline"] = time.perf_counter() - t
-import synth.spec.load as load, synth.pipeline as pipeline, synth.optimize.search as search
+with lap("import synth.cli"):
+    import synth.cli as cli
+with lap("import synth.pipeline"):
+    import synth.spec.load as load, synth.pipeline as pipeline, synth.optimize.search as search
+with lap("import synth.sim.experiments"):
+    import synth.sim.experiments as ex
+with lap("import synth.report"):
+    import synth.report as report, synth.report.content as content, synth.report.figures as figures
+with lap("import matplotlib (figure, Agg)"):
+    import matplotlib.figure, matplotlib.backends.backend_agg
 wrap(load, "load_problem", "load problem")
 wrap(pipeline, "solve", "solve (total)")
 wrap(search, "optimize_joint", "  search (optimize_joint)")
-t = time.perf_counter(); import synth.sim.experiments as ex; laps["import synth.sim.experiments"] = time.perf_counter() - t
 wrap(ex, "verification_metrics", "  simulation (verification_metrics)")
-t = time.perf_counter(); import synth.report as report, synth.report.content as content, synth.report.figures as figures
-laps["import synth.report"] = time.perf_counter() - t
 wrap(report, "write_report", "reports (3 formats, total)")
 wrap(content, "build", "  report content")
 wrap(figures, "render", "  report figures")
@@ -72,7 +79,7 @@ wrap(cli, "_with_sensitivity", "sensitivity")
 import synth.console as console
 wrap(console, "solve_tables", "tables")
 code = cli.main(sys.argv[1:])
-laps["wall in main()"] = time.perf_counter() - T0
+laps["in the process"] = (time.perf_counter() - T0, time.process_time() - C0)
 sys.stderr.write("PHASES " + json.dumps(laps) + "\n")
 sys.exit(code)
 """
@@ -93,7 +100,7 @@ def _load() -> str:
     return "{:.2f} {:.2f} {:.2f}".format(*os.getloadavg())
 
 
-def _phases(out: Path) -> dict[str, float]:
+def _phases(out: Path) -> dict[str, list[float]]:
     proc = subprocess.run([sys.executable, "-c", PROBE, "solve", PROBLEM, "--no-sensitivity", "--out", str(out)],
                           cwd=ROOT, check=True, capture_output=True, text=True)
     line = next(x for x in proc.stderr.splitlines() if x.startswith("PHASES "))
@@ -119,11 +126,12 @@ def run() -> None:
             print(f"  {label:<52} {t:7.3f} s  {t / base:5.1f}× baseline  (runs {', '.join(f'{r:.2f}' for r in runs)})"
                   f"{verdict}")
         phases = _phases(Path(tmp) / "phases")
-    wall = phases.pop("wall in main()")
-    print(f"phases of one `solve --no-sensitivity` run (timed inside the process; {wall:.3f} s from the first "
-          "import of synth.cli to the exit; interpreter start-up not included):")
-    for k, v in phases.items():
-        print(f"  {k:<52} {v:7.3f} s")
+    wall, cpu = phases.pop("in the process")
+    print(f"phases of one `solve --no-sensitivity` run, timed inside the process (wall and CPU s; {wall:.3f} s, "
+          f"{cpu:.3f} s CPU from the first import of synth.cli to the exit, interpreter start-up not included; "
+          "on a loaded machine the CPU figures are the steadier):")
+    for k, (w, c) in phases.items():
+        print(f"  {k:<52} {w:7.3f} s {c:7.3f} s CPU")
     print(f"load average at end {_load()}")
 
 
