@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["flat_minor_ticks", "png", "quiet_gc"]
+__all__ = ["flat_minor_ticks", "png", "quiet_gc", "reset_parser"]
 
 
 def png(fig: Any, dpi: float) -> bytes:
@@ -67,6 +67,11 @@ def _mathtext_parser() -> Any:
 
         _PARSER.append(MathTextParser("path"))
     return _PARSER[0]
+
+
+def reset_parser() -> None:
+    """Forget the shared mathtext parser (a forked process makes its own: the parsed labels hold fonts)."""
+    _PARSER.clear()
 
 
 def flat_minor_ticks(fig: Any) -> None:

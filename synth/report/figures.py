@@ -84,7 +84,8 @@ def render(context: Any) -> list[Figure]:
     then the price-of-robustness curve of a verified, analysed joint (key ``robustness-curve``).
 
     Drawn once per joint and kept with the report (:mod:`synth.report`), so HTML and Markdown
-    embed the same PNG bytes.  A figure that cannot be drawn is skipped with a note appended to
+    embed the same PNG bytes; on two cores about half are drawn by a forked child
+    (:func:`synth.report.parallel.draw`).  A figure that cannot be drawn is skipped with a note appended to
     ``context.notes``.
 
     Parameters
@@ -99,6 +100,7 @@ def render(context: Any) -> list[Figure]:
     """
     from matplotlib import rc_context
 
+    from synth.report import parallel
     from synth.report.canvas import quiet_gc
 
     out: list[Figure] = []
@@ -118,11 +120,12 @@ def render(context: Any) -> list[Figure]:
         jobs.append(("price of robustness", lambda: curve_figure(r["curve"], r.get("damping_uncertainty"),
                                                                 d.get("objective"), d.get("metric"))))
     with rc_context(STYLE), quiet_gc():
-        for what, job in jobs:
-            try:
-                out.append(job())
-            except Exception as exc:  # one figure that cannot be drawn must not sink the report
-                context.notes.append(f"{what}: figure not drawn ({type(exc).__name__}: {exc})")
+        outcomes = parallel.draw(jobs)   # two cores: a forked child draws about half of them
+    for (what, _), (ok, fig) in zip(jobs, outcomes):
+        if ok:
+            out.append(fig)
+        else:  # one figure that cannot be drawn must not sink the report
+            context.notes.append(f"{what}: figure not drawn ({fig})")
     return out
 
 

@@ -20,6 +20,7 @@ import pytest
 import synth.report as report
 import synth.report.figures as F
 import synth.report.robustness as R
+from synth.report import parallel
 from synth.report import write_report
 
 CURVE = [{"uncertainty": 0.0, "objective": 0.30, "inertia_cancellation": 0.9},
@@ -53,6 +54,7 @@ def _count(monkeypatch: pytest.MonkeyPatch) -> Counter[str]:
     for name in ("bode", "errors", "margins", "experiment"):
         counted(F, name)
     counted(R, "curve_figure")
+    monkeypatch.setattr(parallel, "PARALLEL", False)   # count the calls in this process (no forked drawer)
     report._CACHE.clear()   # a report of another file may be cached by an earlier test
     return calls
 
