@@ -4,22 +4,37 @@
 (problem, curves, time-domain experiments) and the figures are computed once and reused.  The
 baseline is the same three writes with the cache emptied before each one, in the same process:
 the cache holds one report, so rendering another result file (untimed) empties it.
+
+Then the figures of one joint (davinci_psm: Bode, transparency error, margins, two experiments)
+drawn three ways in this process, median of 3, wall and CPU seconds (the forked child's CPU
+included): matplotlib's ``savefig`` for each figure with garbage collection on (the path before
+issue #12, the baseline); :func:`synth.report.canvas.png` (minor ticks as one line, one mathtext
+parser, no collection; the same pixels); and the same with a forked child drawing about half
+(:mod:`synth.report.parallel`, forced on here whatever the load: it only pays with an idle core).
 """
 
 from __future__ import annotations
 
+import io
+import os
+import statistics
 import subprocess
 import sys
 import tempfile
 import time
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Any, Iterator
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _solve(problem: str, out: Path) -> Path:
-    subprocess.run([sys.executable, "cli.py", "solve", problem, "--method", "paper-rules", "--out", str(out),
-                    "--no-simulate", "--no-report"], cwd=ROOT, check=True, capture_output=True)
+    """result.json of the paper rules (exit 3, no verified design, still writes one: its report is timed too)."""
+    done = subprocess.run([sys.executable, "cli.py", "solve", problem, "--method", "paper-rules", "--out", str(out),
+                           "--no-simulate", "--no-report"], cwd=ROOT, capture_output=True)
+    if done.returncode not in (0, 3) or not (out / "result.json").is_file():
+        raise RuntimeError(f"solve {problem} failed (exit {done.returncode}): {done.stderr.decode()[-500:]}")
     return out / "result.json"
 
 
@@ -36,6 +51,52 @@ def _three(result: Path, out: Path, evict: Path | None, clear: bool) -> float:
         write_report(result, fmt, out / f"report.{fmt}")
         total += time.perf_counter() - t0
     return total
+
+
+def _savefig(fig: Any, dpi: float) -> bytes:
+    """The PNG path before: matplotlib's savefig (its own draw, ticks and text)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(fig)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
+    return buf.getvalue()
+
+
+@contextmanager
+def _gc_on() -> Iterator[None]:
+    yield
+
+
+def _figure_paths(result: Path) -> None:
+    """The figures of one joint drawn the old way, the cheap way, and the cheap way on two processes."""
+    from synth.report import canvas, content, figures, parallel
+
+    joint = content.build(result).joints[0]
+    figures.render(joint)   # warm: fonts, mathtext
+    png, quiet, par, cpus, idle = canvas.png, canvas.quiet_gc, parallel.PARALLEL, parallel._cpus, parallel._idle_cpu
+    ways = {"matplotlib savefig, GC on (before; baseline)": (_savefig, _gc_on, False),
+            "synth.report.canvas.png, serial": (png, quiet, False),
+            "canvas.png, a forked child draws about half": (png, quiet, True)}
+    rows = {}
+    try:
+        parallel._cpus, parallel._idle_cpu = (lambda: 2), (lambda: True)
+        for label, (draw, gc_ctx, fork) in ways.items():
+            canvas.png, canvas.quiet_gc, parallel.PARALLEL = draw, gc_ctx, fork
+            runs = []
+            for _ in range(3):
+                t0, w0 = os.times(), time.perf_counter()
+                figs = figures.render(joint)
+                t1, w1 = os.times(), time.perf_counter()
+                runs.append((w1 - w0, t1.user + t1.system + t1.children_user + t1.children_system
+                             - t0.user - t0.system - t0.children_user - t0.children_system))
+            rows[label] = (statistics.median(r[0] for r in runs), statistics.median(r[1] for r in runs), len(figs))
+    finally:
+        canvas.png, canvas.quiet_gc, parallel.PARALLEL, parallel._cpus, parallel._idle_cpu = png, quiet, par, cpus, idle
+    base = next(iter(rows.values()))
+    print(f"figures of one joint (davinci_psm), median of 3; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores:")
+    for label, (w, c, n) in rows.items():
+        print(f"  {label:<48} {n} figures {w:6.3f} s {c:6.3f} s CPU   {base[0] / w:5.2f}× faster (wall)")
 
 
 def main() -> None:
@@ -64,6 +125,7 @@ def main() -> None:
                   f"{uncached:>12.3f}{uncached / cached:>7.2f}{cached / n:>9.3f}")
         sizes = {p.name: p.stat().st_size for p in sorted((tmp_p / "davinci_psm").glob("report.*"))}
         print("report sizes (davinci_psm): " + ", ".join(f"{k} {v / 1024:.0f} KiB" for k, v in sizes.items()))
+        _figure_paths(tmp_p / "davinci_psm" / "result.json")
 
 
 if __name__ == "__main__":

@@ -13,11 +13,20 @@ sampled controller with the Tustin estimators), stretched to 10 s.
 
 Printed: wall time for 10 s of simulated time, the real-time factor, the speed ratio, and the
 largest difference between the two trajectories (master position, hand force).
+
+Then what ``solve`` spends on its simulation phase (``verification_metrics`` on davinci_psm: the
+paper's two experiments with and without compensation and the four grip probes, 12 runs), in a
+fresh process as the CLI sees it: importing the simulator (numba), the first call (numba's
+one-time start-up and loading the cached loop) and a warm call; and the metrics' zero-phase
+low-pass (:mod:`synth.sim.filters`) against scipy.signal's ``sosfiltfilt(butter(4))`` it
+replaces: the same numbers, without the import of scipy.signal (timed in a fresh process too).
 """
 
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -155,6 +164,58 @@ def main() -> None:
     smooth = spec.model_copy(update={"nonideal": spec.nonideal.model_copy(update={"quantization": False}),
                                      "duration_s": BASELINE_S})
     _accuracy(run(joint, gains, smooth), *baseline(joint, gains, smooth, BASELINE_S), "without quantisation")
+    _solve_phase()
+
+
+PHASE = r"""
+import json, time
+t = time.process_time(); w = time.perf_counter()
+import synth.pipeline
+from synth.spec.load import load_problem
+from synth.model.twoport import Gains
+laps = {"import synth.pipeline (already paid by solve)": (time.perf_counter() - w, time.process_time() - t)}
+t = time.process_time(); w = time.perf_counter()
+from synth.sim.experiments import verification_metrics
+laps["import synth.sim.experiments (numba)"] = (time.perf_counter() - w, time.process_time() - t)
+p = load_problem("problems/davinci_psm.yaml"); j = p.joints[0]
+g = Gains(k=1000.0, w0=75.4, m_s_ff=0.3)
+for label in ("first call (numba start-up, cached loop loaded)", "second call (warm)"):
+    t = time.process_time(); w = time.perf_counter()
+    verification_metrics(p, j, g)
+    laps[label] = (time.perf_counter() - w, time.process_time() - t)
+t = time.process_time(); w = time.perf_counter()
+import scipy.signal
+laps["import scipy.signal (no longer on this path)"] = (time.perf_counter() - w, time.process_time() - t)
+print(json.dumps(laps))
+"""
+
+
+def _solve_phase() -> None:
+    """The simulation phase of ``solve`` in a fresh process, and the low-pass against scipy.signal."""
+    out = subprocess.run([sys.executable, "-c", PHASE], cwd=ROOT, check=True, capture_output=True, text=True)
+    import json
+
+    print("simulation phase of solve (verification_metrics, davinci_psm, 12 runs), fresh process:")
+    for k, (w, c) in json.loads(out.stdout).items():
+        print(f"  {k:<52} {w:7.3f} s {c:7.3f} s CPU")
+    from scipy.signal import butter, sosfiltfilt
+
+    from synth.sim.filters import lowpass_filtfilt
+
+    x = np.cumsum(np.random.default_rng(0).normal(size=16000))
+    lowpass_filtfilt(x, 20.0, 4000.0)
+    reps = 50
+    t0 = time.perf_counter()
+    for _ in range(reps):
+        ours = lowpass_filtfilt(x, 20.0, 4000.0)
+    t_ours = (time.perf_counter() - t0) / reps
+    t0 = time.perf_counter()
+    for _ in range(reps):
+        ref = sosfiltfilt(butter(4, 20.0, fs=4000.0, output="sos"), x)
+    t_ref = (time.perf_counter() - t0) / reps
+    print(f"  low-pass of one 16000-sample signal: synth.sim.filters {t_ours * 1e3:.2f} ms, scipy.signal "
+          f"{t_ref * 1e3:.2f} ms (ratio {t_ref / t_ours:.2f}); largest difference {np.max(np.abs(ours - ref)):.1e} "
+          f"(signal scale {np.max(np.abs(ref)):.0f})")
 
 
 def _accuracy(tr, tb, xb, fb, label: str) -> None:  # type: ignore[no-untyped-def]
