@@ -137,12 +137,12 @@ def run() -> None:
 
 def main() -> None:
     """Run the benchmark and save its output to ``bench/out/bench_end_to_end.txt``."""
-    buf = io.StringIO()
+    buf, outer = io.StringIO(), sys.stdout   # outer: bench/run.py's own tee, when it runs this
 
     class Tee(io.TextIOBase):
         def write(self, s: str) -> int:
-            sys.__stdout__.write(s)
-            sys.__stdout__.flush()
+            outer.write(s)
+            outer.flush()
             return buf.write(s)
 
     with redirect_stdout(Tee()):

@@ -5,7 +5,10 @@ grid, scipy's solve_ivp) and print ratios; they are not tests and assert nothing
 the installed ``synth`` (``make bench`` installs it editable into ``.venv/``) and use its public
 names only.  ``bench/out/`` is not tracked: the README quotes the figures of a run.
 
-Usage: ``python bench/run.py [NAME ...]`` with names such as ``certify`` or ``bench_solve``.
+``bench_end_to_end.py`` times ``cli.py solve`` as subprocesses (start-up and imports included)
+against ``python -c "import numpy"`` run alongside.
+
+Usage: ``python bench/run.py [NAME ...]`` with names such as ``certify``, ``end_to_end`` or ``bench_solve``.
 """
 
 from __future__ import annotations
