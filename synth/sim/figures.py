@@ -1,4 +1,4 @@
-"""PNG figures of simulated runs (matplotlib, Agg backend); SI inside, display units on the axes.
+"""PNG figures of simulated runs (matplotlib Figures on an Agg canvas, no pyplot); SI inside, display units on the axes.
 
 * :func:`experiment_figure` — a scenario with and without compensation: against an environment
   the force–displacement curves of the hand and of the environment (the paper's Fig. 4); in
@@ -21,13 +21,14 @@ __all__ = ["experiment_figure", "trace_figure"]
 _STYLE = {"compensated": ("tab:blue", "-"), "uncompensated": ("tab:red", "--")}
 
 
-def _plt():  # type: ignore[no-untyped-def]
-    import matplotlib
+def _figure(**kw: object):  # type: ignore[no-untyped-def]
+    """A matplotlib Figure on its own Agg canvas: no pyplot (~50 ms to import, global state)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+    fig = Figure(**kw)  # type: ignore[arg-type]
+    FigureCanvasAgg(fig)
+    return fig
 
 
 def experiment_figure(name: str, pair: dict[str, "Trace"], path: str | Path) -> Path:
@@ -47,12 +48,12 @@ def experiment_figure(name: str, pair: dict[str, "Trace"], path: str | Path) -> 
     Path
         The PNG path.
     """
-    plt = _plt()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     first = next(iter(pair.values()))
     free = first.scenario.environment is None
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    fig = _figure(figsize=(10, 4), layout="constrained")
+    axes = fig.subplots(1, 2)
     for kind, tr in pair.items():
         if kind not in _STYLE:
             continue
@@ -79,7 +80,6 @@ def experiment_figure(name: str, pair: dict[str, "Trace"], path: str | Path) -> 
         ax.legend(fontsize=8)
     fig.suptitle(f"{name} ({first.joint})")
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 
@@ -100,10 +100,10 @@ def trace_figure(trace: "Trace", path: str | Path, title: str | None = None) -> 
     Path
         The PNG path.
     """
-    plt = _plt()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig, (ax0, ax1) = plt.subplots(2, 1, figsize=(9, 6), sharex=True, constrained_layout=True)
+    fig = _figure(figsize=(9, 6), layout="constrained")
+    ax0, ax1 = fig.subplots(2, 1, sharex=True)
     ax0.plot(trace.t, units.mm(trace.x_d), color="0.6", lw=1, label="intended x_d")
     ax0.plot(trace.t, units.mm(trace.x_m), color="tab:blue", lw=1, label="master x_m")
     ax0.plot(trace.t, units.mm(trace.x_s), color="tab:orange", lw=1, ls="--", label="slave x_s")
@@ -116,5 +116,4 @@ def trace_figure(trace: "Trace", path: str | Path, title: str | None = None) -> 
         ax.legend(fontsize=8, loc="upper right")
     fig.suptitle(title or f"{trace.scenario.name} ({trace.joint})")
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
