@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["BOUNDARY", "COLOURS", "DESIGN_STYLE", "DPI", "Figure", "STYLE", "VARIANT_STYLE", "VARIANT_TEXT",
-           "bode", "errors", "experiment", "external", "margins", "render"]
+           "CURVE_KEY", "bode", "curve_figure", "errors", "experiment", "external", "margins", "render"]
 from synth import units
 
 STYLE = {
@@ -29,6 +29,9 @@ DESIGN_STYLE = {"chosen": dict(ls="-", lw=1.8), "paper_rules": dict(ls="--", lw=
                 "no_feedforward": dict(ls=":", lw=1.3)}
 BOUNDARY = dict(color="#b22222", ls="--", lw=1.0)
 DPI = 130
+CURVE_KEY = "robustness-curve"
+"""Key of the price-of-robustness figure (drawn with a joint's other figures, shown in the section
+"What limits this design" of :mod:`synth.report.robustness`)."""
 
 
 @dataclass(frozen=True)
@@ -115,8 +118,6 @@ def render(context: Any) -> list[Figure]:
     d = context.data or {}
     r = d.get("robustness") or {}
     if d.get("verified") and r.get("curve"):   # the figure of "What limits this design" (synth.report.robustness)
-        from synth.report.robustness import curve_figure
-
         jobs.append(("price of robustness", lambda: curve_figure(r["curve"], r.get("damping_uncertainty"),
                                                                 d.get("objective"), d.get("metric"))))
     with rc_context(STYLE), quiet_gc():
@@ -124,8 +125,8 @@ def render(context: Any) -> list[Figure]:
     for (what, _), (ok, fig) in zip(jobs, outcomes):
         if ok:
             out.append(fig)
-        else:  # one figure that cannot be drawn must not sink the report
-            context.notes.append(f"{what}: figure not drawn ({fig})")
+        elif what != "price of robustness":   # that one's section says so itself (synth.report.robustness)
+            context.notes.append(f"{what}: figure not drawn ({fig})")   # one figure must not sink the report
     return out
 
 
@@ -271,6 +272,54 @@ def margins(c: dict[str, Any], cert: dict[str, Any] | None) -> Figure:
            + (f"The axis ends at the Nyquist frequency {rate / 2:g} Hz of the {rate:g} Hz loop." if rate else
               "The controller is continuous (no loop delay)."))
     return Figure("margins", "Stability margins", cap, _png(fig))
+
+
+def curve_figure(curve: list[dict[str, Any]], design_uncertainty: float | None,
+                 design_objective: float | None, metric: str | None = None) -> Figure:
+    """The objective against the damping uncertainty, the chosen design's uncertainty marked.
+
+    Parameters
+    ----------
+    curve : list of dict
+        ``{uncertainty, objective, inertia_cancellation}`` points (objective None: no design).
+    design_uncertainty : float or None
+        ``robot.uncertainty.damping`` of the design (a vertical line and a point).
+    design_objective : float or None
+        The design's objective (the marked point).
+    metric : str, optional
+        Name of the objective for the axis label.
+
+    Returns
+    -------
+    Figure
+        Key ``robustness-curve``.
+    """
+    from matplotlib import rc_context
+
+    from synth.report.canvas import quiet_gc
+
+    with rc_context(STYLE), quiet_gc():
+        fig, axes = _new(1, 3.0, width=6.0)
+        ax = axes[0]
+        pts = [(100 * p["uncertainty"], p["objective"]) for p in curve if p.get("objective") is not None]
+        if pts:
+            ax.plot([u for u, _ in pts], [j for _, j in pts], "o-", color=COLOURS[0], label="re-solved design")
+        missing = [100 * p["uncertainty"] for p in curve if p.get("objective") is None]
+        if missing:
+            ax.plot(missing, [min((j for _, j in pts), default=0.0)] * len(missing), "x", color=COLOURS[1],
+                    label="no design")
+        if design_uncertainty is not None:
+            ax.axvline(100 * design_uncertainty, color="#666666", ls="--", lw=1.0)
+            if design_objective is not None:
+                ax.plot([100 * design_uncertainty], [design_objective], "s", color=COLOURS[1], ms=7,
+                        label=f"chosen design (±{100 * design_uncertainty:.0f} %)")
+        ax.set_xlabel("damping uncertainty robot.uncertainty.damping (± %)")
+        ax.set_ylabel(f"objective{f' ({metric})' if metric else ''}")
+        ax.legend(loc="upper left", frameon=True, framealpha=0.9)
+        png = _png(fig)
+    caption = ("Objective of designs re-solved at each damping uncertainty (lower is more transparent); "
+               "the dashed line marks the uncertainty the chosen design was certified for.")
+    return Figure(CURVE_KEY, "Price of robustness", caption, png)
 
 
 # --------------------------------------------------------------------------------------------

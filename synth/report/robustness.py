@@ -1,4 +1,4 @@
-"""The margins table, the report section "What limits this design" and the price-of-robustness figure.
+"""The margins table and the report section "What limits this design" (its figure: :func:`synth.report.figures.curve_figure`).
 
 The table headed :data:`MARGINS_HEADING` comes from result.json's ``margins`` of a joint
 (:func:`synth.certify.margins.design_margins`, written by ``solve`` for a verified design); the
@@ -13,13 +13,11 @@ from typing import Any
 
 from synth import units
 from synth.certify.margins import DELAY_CAP, FACTOR_CAP
-from synth.report.canvas import quiet_gc
-from synth.report.figures import COLOURS, STYLE, Figure, _new, _png
+from synth.report import figures as F
+from synth.report.figures import CURVE_KEY, Figure, curve_figure
 
 __all__ = ["CURVE_KEY", "MARGINS_HEADING", "curve_figure", "margins_blocks", "robustness_blocks"]
 
-CURVE_KEY = "robustness-curve"
-"""Key of the price-of-robustness figure (drawn with a joint's other figures, shown in its section)."""
 
 MARGINS_HEADING = "these gains stay absolutely stable while …"
 """Heading of the margins table (the same words as the margins line of ``solve`` and ``check``)."""
@@ -35,52 +33,6 @@ def _fmt(x: Any, digits: int = 4) -> str:
     if isinstance(x, (int, float)):
         return f"{x:.{digits}g}"
     return str(x)
-
-
-def curve_figure(curve: list[dict[str, Any]], design_uncertainty: float | None,
-                 design_objective: float | None, metric: str | None = None) -> Figure:
-    """The objective against the damping uncertainty, the chosen design's uncertainty marked.
-
-    Parameters
-    ----------
-    curve : list of dict
-        ``{uncertainty, objective, inertia_cancellation}`` points (objective None: no design).
-    design_uncertainty : float or None
-        ``robot.uncertainty.damping`` of the design (a vertical line and a point).
-    design_objective : float or None
-        The design's objective (the marked point).
-    metric : str, optional
-        Name of the objective for the axis label.
-
-    Returns
-    -------
-    Figure
-        Key ``robustness-curve``.
-    """
-    from matplotlib import rc_context
-
-    with rc_context(STYLE), quiet_gc():
-        fig, axes = _new(1, 3.0, width=6.0)
-        ax = axes[0]
-        pts = [(100 * p["uncertainty"], p["objective"]) for p in curve if p.get("objective") is not None]
-        if pts:
-            ax.plot([u for u, _ in pts], [j for _, j in pts], "o-", color=COLOURS[0], label="re-solved design")
-        missing = [100 * p["uncertainty"] for p in curve if p.get("objective") is None]
-        if missing:
-            ax.plot(missing, [min((j for _, j in pts), default=0.0)] * len(missing), "x", color=COLOURS[1],
-                    label="no design")
-        if design_uncertainty is not None:
-            ax.axvline(100 * design_uncertainty, color="#666666", ls="--", lw=1.0)
-            if design_objective is not None:
-                ax.plot([100 * design_uncertainty], [design_objective], "s", color=COLOURS[1], ms=7,
-                        label=f"chosen design (±{100 * design_uncertainty:.0f} %)")
-        ax.set_xlabel("damping uncertainty robot.uncertainty.damping (± %)")
-        ax.set_ylabel(f"objective{f' ({metric})' if metric else ''}")
-        ax.legend(loc="upper left", frameon=True, framealpha=0.9)
-        png = _png(fig)
-    caption = ("Objective of designs re-solved at each damping uncertainty (lower is more transparent); "
-               "the dashed line marks the uncertainty the chosen design was certified for.")
-    return Figure(CURVE_KEY, "Price of robustness", caption, png)
 
 
 def _signed(pct: float) -> str:
@@ -140,7 +92,7 @@ def robustness_blocks(d: dict[str, Any], figure: Figure | None = None) -> list[B
         ``sensitivity``, ``curve`` and ``damping_uncertainty``.
     figure : Figure, optional
         The curve figure already drawn (:func:`synth.report.figures.render` draws it once per
-        joint for every format); drawn here when not given.
+        joint for every format); drawn here (:func:`synth.report.figures.curve_figure`) when not given.
 
     Returns
     -------
@@ -166,8 +118,8 @@ def robustness_blocks(d: dict[str, Any], figure: Figure | None = None) -> list[B
                     rows, f"Design objective {_fmt(d.get('objective'))}; result.json joints[].sensitivity."))
     if curve:
         try:
-            out.append(("figure", figure or curve_figure(curve, r.get("damping_uncertainty"), d.get("objective"),
-                                                         d.get("metric"))))
+            out.append(("figure", figure or F.curve_figure(curve, r.get("damping_uncertainty"), d.get("objective"),
+                                                           d.get("metric"))))
         except Exception as exc:  # a figure that cannot be drawn must not sink the report
             out.append(("alert", "note", f"price of robustness: figure not drawn ({type(exc).__name__}: {exc})"))
     return out

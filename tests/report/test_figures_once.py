@@ -19,7 +19,6 @@ import pytest
 
 import synth.report as report
 import synth.report.figures as F
-import synth.report.robustness as R
 from synth.report import parallel
 from synth.report import write_report
 
@@ -53,7 +52,7 @@ def _count(monkeypatch: pytest.MonkeyPatch) -> Counter[str]:
 
     for name in ("bode", "errors", "margins", "experiment"):
         counted(F, name)
-    counted(R, "curve_figure")
+    counted(F, "curve_figure")   # figures.render and robustness_blocks both call it through this module
     monkeypatch.setattr(parallel, "PARALLEL", False)   # count the calls in this process (no forked drawer)
     report._CACHE.clear()   # a report of another file may be cached by an earlier test
     return calls
