@@ -74,9 +74,9 @@ def _cpus() -> int:
 
 
 def _idle_cpu() -> bool:
-    """A CPU is free for the child: the 1-minute load (this process counts ~1) leaves one idle."""
+    """A CPU is mostly free for the child: the 1-minute load (this process counts ~1) leaves at least half of one idle."""
     try:
-        return os.getloadavg()[0] <= _cpus() - 1.0
+        return os.getloadavg()[0] < _cpus() - 0.5
     except OSError:  # pragma: no cover - no load average
         return True
 
