@@ -8,7 +8,6 @@ labelled with its unit, the objective band is shaded.
 
 from __future__ import annotations
 
-import io
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -16,7 +15,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["BOUNDARY", "COLOURS", "DESIGN_STYLE", "DPI", "Figure", "STYLE", "VARIANT_STYLE", "VARIANT_TEXT",
-           "bode", "errors", "experiment", "external", "margins", "render"]
+           "CURVE_KEY", "bode", "curve_figure", "errors", "experiment", "external", "margins", "render"]
 from synth import units
 
 STYLE = {
@@ -30,6 +29,9 @@ DESIGN_STYLE = {"chosen": dict(ls="-", lw=1.8), "paper_rules": dict(ls="--", lw=
                 "no_feedforward": dict(ls=":", lw=1.3)}
 BOUNDARY = dict(color="#b22222", ls="--", lw=1.0)
 DPI = 130
+CURVE_KEY = "robustness-curve"
+"""Key of the price-of-robustness figure (drawn with a joint's other figures, shown in the section
+"What limits this design" of :mod:`synth.report.robustness`)."""
 
 
 @dataclass(frozen=True)
@@ -43,10 +45,11 @@ class Figure:
 
 
 def _new(rows: int, height: float, width: float = 8.0, cols: int = 1, top: float = 0.32) -> tuple[Any, Any]:
-    """A figure with fixed margins in inches (a layout engine would cost ~0.3 s per figure)."""
+    """A figure with fixed margins in inches (a layout engine would cost ~0.3 s per figure), at
+    :data:`DPI` from the start (text is laid out once, at the resolution it is drawn at)."""
     from matplotlib.figure import Figure as MplFigure
 
-    fig = MplFigure(figsize=(width, height))
+    fig = MplFigure(figsize=(width, height), dpi=DPI)
     fig.subplots_adjust(left=0.8 / width, right=1 - 0.12 / width, bottom=0.48 / height, top=1 - top / height,
                         hspace=0.28 / (height / rows), wspace=0.25)
     axes = fig.subplots(rows, cols, sharex=True, sharey=cols > 1, squeeze=False)
@@ -54,12 +57,10 @@ def _new(rows: int, height: float, width: float = 8.0, cols: int = 1, top: float
 
 
 def _png(fig: Any) -> bytes:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    """The figure as PNG bytes at :data:`DPI` (:func:`synth.report.canvas.png`)."""
+    from synth.report.canvas import png
 
-    FigureCanvasAgg(fig)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
-    return buf.getvalue()
+    return png(fig, DPI)
 
 
 def _band(ax: Any, band: tuple[float, float]) -> None:
@@ -82,9 +83,13 @@ def _design_legend(ax: Any, keys: list[str], loc: str = "lower left") -> None:
 
 
 def render(context: Any) -> list[Figure]:
-    """Every figure of one joint: Bode, transparency error and margins, then one per scenario trace.
+    """Every figure of one joint: Bode, transparency error and margins, one per scenario trace,
+    then the price-of-robustness curve of a verified, analysed joint (key ``robustness-curve``).
 
-    A figure that cannot be drawn is skipped with a note appended to ``context.notes``.
+    Drawn once per joint and kept with the report (:mod:`synth.report`), so HTML and Markdown
+    embed the same PNG bytes; on two cores about half are drawn by a forked child
+    (:func:`synth.report.parallel.draw`).  A figure that cannot be drawn is skipped with a note appended to
+    ``context.notes``.
 
     Parameters
     ----------
@@ -98,6 +103,9 @@ def render(context: Any) -> list[Figure]:
     """
     from matplotlib import rc_context
 
+    from synth.report import parallel
+    from synth.report.canvas import quiet_gc
+
     out: list[Figure] = []
     jobs: list[tuple[str, Any]] = []
     c = context.curves
@@ -107,12 +115,18 @@ def render(context: Any) -> list[Figure]:
     for name, tr in (context.traces or {}).items():
         metrics = ((context.data or {}).get("experiments") or {}).get(name)  # the numbers the table beside it shows
         jobs.append((f"scenario {name}", lambda name=name, tr=tr, m=metrics: experiment(name, tr, m)))
-    with rc_context(STYLE):
-        for what, job in jobs:
-            try:
-                out.append(job())
-            except Exception as exc:  # one figure that cannot be drawn must not sink the report
-                context.notes.append(f"{what}: figure not drawn ({type(exc).__name__}: {exc})")
+    d = context.data or {}
+    r = d.get("robustness") or {}
+    if d.get("verified") and r.get("curve"):   # the figure of "What limits this design" (synth.report.robustness)
+        jobs.append(("price of robustness", lambda: curve_figure(r["curve"], r.get("damping_uncertainty"),
+                                                                d.get("objective"), d.get("metric"))))
+    with rc_context(STYLE), quiet_gc():
+        outcomes = parallel.draw(jobs)   # two cores: a forked child draws about half of them
+    for (what, _), (ok, fig) in zip(jobs, outcomes):
+        if ok:
+            out.append(fig)
+        elif what != "price of robustness":   # that one's section says so itself (synth.report.robustness)
+            context.notes.append(f"{what}: figure not drawn ({fig})")   # one figure must not sink the report
     return out
 
 
@@ -258,6 +272,54 @@ def margins(c: dict[str, Any], cert: dict[str, Any] | None) -> Figure:
            + (f"The axis ends at the Nyquist frequency {rate / 2:g} Hz of the {rate:g} Hz loop." if rate else
               "The controller is continuous (no loop delay)."))
     return Figure("margins", "Stability margins", cap, _png(fig))
+
+
+def curve_figure(curve: list[dict[str, Any]], design_uncertainty: float | None,
+                 design_objective: float | None, metric: str | None = None) -> Figure:
+    """The objective against the damping uncertainty, the chosen design's uncertainty marked.
+
+    Parameters
+    ----------
+    curve : list of dict
+        ``{uncertainty, objective, inertia_cancellation}`` points (objective None: no design).
+    design_uncertainty : float or None
+        ``robot.uncertainty.damping`` of the design (a vertical line and a point).
+    design_objective : float or None
+        The design's objective (the marked point).
+    metric : str, optional
+        Name of the objective for the axis label.
+
+    Returns
+    -------
+    Figure
+        Key ``robustness-curve``.
+    """
+    from matplotlib import rc_context
+
+    from synth.report.canvas import quiet_gc
+
+    with rc_context(STYLE), quiet_gc():
+        fig, axes = _new(1, 3.0, width=6.0)
+        ax = axes[0]
+        pts = [(100 * p["uncertainty"], p["objective"]) for p in curve if p.get("objective") is not None]
+        if pts:
+            ax.plot([u for u, _ in pts], [j for _, j in pts], "o-", color=COLOURS[0], label="re-solved design")
+        missing = [100 * p["uncertainty"] for p in curve if p.get("objective") is None]
+        if missing:
+            ax.plot(missing, [min((j for _, j in pts), default=0.0)] * len(missing), "x", color=COLOURS[1],
+                    label="no design")
+        if design_uncertainty is not None:
+            ax.axvline(100 * design_uncertainty, color="#666666", ls="--", lw=1.0)
+            if design_objective is not None:
+                ax.plot([100 * design_uncertainty], [design_objective], "s", color=COLOURS[1], ms=7,
+                        label=f"chosen design (±{100 * design_uncertainty:.0f} %)")
+        ax.set_xlabel("damping uncertainty robot.uncertainty.damping (± %)")
+        ax.set_ylabel(f"objective{f' ({metric})' if metric else ''}")
+        ax.legend(loc="upper left", frameon=True, framealpha=0.9)
+        png = _png(fig)
+    caption = ("Objective of designs re-solved at each damping uncertainty (lower is more transparent); "
+               "the dashed line marks the uncertainty the chosen design was certified for.")
+    return Figure(CURVE_KEY, "Price of robustness", caption, png)
 
 
 # --------------------------------------------------------------------------------------------
