@@ -13,7 +13,7 @@ error in dB), ``relative`` (mean ``|z_t/z_e - 1|²``, a trap as the objective: s
 ``worst_case`` (largest ``|ln(z_t/z_e)|`` over band and environments).
 
 These are numpy evaluations used for reporting, by the checkers of a result and by the
-optimizer's numpy screen (:func:`metric_values`, the one numpy metric switch); the cvxpy and
+optimizer's numpy screen (:func:`metric_values_parts`, the one numpy metric switch); the cvxpy and
 CasADi backends build their own symbolic versions.  Transparency as the match of
 ``z_t`` to ``z_e`` is the criterion of Mahvash & Okamura [1]_ (eq. 7).
 
@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 from synth.model.twoport import Gains, Plant, TwoPort, band_omega, environment_impedance
 from synth.spec.problem import Joint
 
-__all__ = ["METRICS", "ratio", "metric_values", "metric_value", "objective", "errors_db_deg"]
+__all__ = ["METRICS", "ratio", "metric_values", "metric_values_parts", "metric_value", "objective", "errors_db_deg"]
 
 METRICS = ("log", "magnitude_db", "relative", "worst_case")
 
@@ -57,7 +57,7 @@ def ratio(joint: Joint, gains: Gains, plant: Plant) -> NDArray[np.complex128]:
 
 
 def metric_values(r: NDArray[np.complex128], metric: str, weights: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The metric of every leading index of the ratio array ``r`` (the one metric switch).
+    """The metric of every leading index of the ratio array ``r`` (:func:`metric_values_parts`).
 
     Parameters
     ----------
@@ -70,21 +70,51 @@ def metric_values(r: NDArray[np.complex128], metric: str, weights: NDArray[np.fl
     Returns
     -------
     ndarray of float, shape ``r.shape[:-2]``
+    """
+    return metric_values_parts(r.real, r.imag, metric, weights)
+
+
+def metric_values_parts(re: NDArray[np.float64], im: NDArray[np.float64], metric: str,
+                        weights: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The metric of every leading index of the ratio ``re + j im`` (the one metric switch).
+
+    ``|ln r|² = (ln |r|)² + (arg r)²`` is evaluated from ``ln(re² + im²) / 2`` and
+    ``arctan2(im, re)`` on real arrays: the same two parts numpy's complex logarithm computes,
+    several times faster on the optimizer screen's large arrays (agreeing to rounding).
+
+    Parameters
+    ----------
+    re, im : ndarray of float, shape (..., n_freq, n_env)
+        Real and imaginary parts of ``z_t / z_e`` over band and environments.
+    metric : {"log", "magnitude_db", "relative", "worst_case"}
+    weights : ndarray of float, shape (n_env,)
+        Environment weights, normalised to mean 1 here.
+
+    Returns
+    -------
+    ndarray of float, shape ``re.shape[:-2]``
         The mean weighted error over band and environments (``worst_case``: the largest
         weighted ``|ln r|``).
     """
-    w = weights / weights.mean()
-    if metric == "worst_case":
-        return np.max(np.abs(np.log(r)) * w, axis=(-2, -1))
-    if metric == "log":
-        e = np.abs(np.log(r)) ** 2
-    elif metric == "magnitude_db":
-        e = (20.0 * np.log10(np.abs(r))) ** 2
-    elif metric == "relative":
-        e = np.abs(r - 1.0) ** 2
-    else:
+    n_freq, n_env = re.shape[-2:]
+    w = np.tile(weights / weights.mean(), n_freq)        # the weight of each (frequency, environment)
+    if metric not in METRICS:
         raise ValueError(f"unknown metric {metric!r}")
-    return np.mean(e * w, axis=(-2, -1))
+    if metric == "relative":
+        e = (re - 1.0) ** 2 + im * im
+    else:
+        square = re * re + im * im
+        if metric == "magnitude_db":
+            e = 10.0 * np.log10(square)      # 20 log10 |r|
+            e *= e
+        else:
+            half = 0.5 * np.log(square)      # ln |r|
+            phase = np.arctan2(im, re)
+            e = half * half + phase * phase
+    e = e.reshape(*e.shape[:-2], n_freq * n_env)      # one long axis: fast reductions
+    if metric == "worst_case":
+        return np.max(np.sqrt(e) * w, axis=-1)
+    return (e @ w) / (n_freq * n_env)
 
 
 def metric_value(r: NDArray[np.complex128], metric: str, weights: NDArray[np.float64]) -> float:

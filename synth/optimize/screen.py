@@ -9,8 +9,16 @@ force-noise limit — and :mod:`synth.optimize` starts IPOPT from the best, mutu
 feasible points.  Nothing here is a certificate.
 
 For each combination of the gains that shape ``z11``, ``z12``, ``z22`` (``k, w0, b_c`` and
-the master feed-forward) the slave feed-forward ``x`` enters ``z21 = z21⁰ + x·(D s F2, D F1)``
-linearly, so all inner combinations are one broadcast.
+the master feed-forward: the *outer* gains) the slave feed-forward ``x`` enters
+``z21 = z21⁰ + x·(D s F2, D F1)`` linearly, so all inner combinations are one broadcast.  The
+outer combinations are a leading axis too: for one ``w0`` every entry of
+:func:`~synth.optimize.constraints.terms` is affine in the other gains (its docstring's
+``K_ij``), so the terms of all outer combinations are a matrix product of their gains with
+the terms of unit gains — a few :func:`terms` calls per distinct ``w0``, not one per point.
+The objective's arrays are ``(master part, slave part, outer, inner, band, environment)``,
+evaluated in blocks of outer combinations that stay in cache; the robot box's corners enter
+``z11`` (master mass and damping) and ``z22`` (slave) separately, so the division by
+``z22 + z_e`` is done once per slave part, not per corner.
 """
 
 from __future__ import annotations
@@ -23,11 +31,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from synth.spec.problem import GAIN_NAMES
-from synth.model.objective import metric_values
-from synth.optimize.constraints import INNER, EvalPoints, noise_terms, terms
+from synth.model.objective import metric_values_parts
+from synth.optimize.constraints import INNER, EvalPoints, Terms, noise_terms, terms
 from synth.optimize.data import DesignData, constraint_points
 
-__all__ = ["COUNTS", "WORK", "Screen", "axes", "screen"]
+__all__ = ["BLOCK", "COUNTS", "WORK", "Screen", "axes", "screen"]
 
 COUNTS = {"k": 24, "w0": 12, "b_c": 5, "m_m_ff": 4, "b_m_ff": 4, "m_s_ff": 20, "b_s_ff": 7}
 """Grid points per free gain (log-spaced for k and w0)."""
@@ -104,67 +112,135 @@ def screen(data: DesignData, omega: NDArray[np.float64], work: float = WORK) -> 
     Returns
     -------
     Screen
+        Points in outer-major order (the outer gains' grid indices vary slowest).
     """
     ax = axes(data, len(omega), work)
     inner = [n for n in data.free if n in INNER]
     outer = [n for n in data.free if n not in INNER]
-    inner_grid = np.array(list(itertools.product(*[ax[n] for n in inner]))) if inner else np.zeros((1, 0))
-    inner_idx = np.array(list(itertools.product(*[range(len(ax[n])) for n in inner])), dtype=int) \
-        if inner else np.zeros((1, 0), dtype=int)
-    pos = {n: data.free.index(n) for n in data.free}
-    gains, objs, feas, idx = [], [], [], []
-    for oi in itertools.product(*[range(len(ax[n])) for n in outer]):
-        g = data.fixed.copy()
-        for n, i in zip(outer, oi):
-            g[GAIN_NAMES.index(n)] = ax[n][i]
-        for n in inner:
-            g[GAIN_NAMES.index(n)] = 0.0
-        cand = np.repeat(g[None, :], len(inner_grid), axis=0)
-        for c, n in enumerate(inner):
-            cand[:, GAIN_NAMES.index(n)] = inner_grid[:, c]
-        ok = _feasible(data, g, inner, inner_grid, omega)
-        j = _objective(data, g, inner, inner_grid)
-        full = np.zeros((len(inner_grid), len(data.free)), dtype=int)
-        for n, i in zip(outer, oi):
-            full[:, pos[n]] = i
-        for c, n in enumerate(inner):
-            full[:, pos[n]] = inner_idx[:, c]
-        gains.append(cand), objs.append(j), feas.append(ok), idx.append(full)
-    return Screen(np.concatenate(gains), np.concatenate(objs), np.concatenate(feas), np.concatenate(idx))
+    inner_grid = np.array(list(itertools.product(*[ax[n] for n in inner])), dtype=float).reshape(-1, len(inner))
+    inner_idx = np.array(list(itertools.product(*[range(len(ax[n])) for n in inner])), dtype=int).reshape(-1, len(inner))
+    outer_idx = np.array(list(itertools.product(*[range(len(ax[n])) for n in outer])), dtype=int).reshape(-1, len(outer))
+    n_o, n_x = len(outer_idx), len(inner_grid)
+    g = np.repeat(data.fixed[None, :], n_o, axis=0)          # (n_o, 7): outer gains set, inner at 0
+    for c, n in enumerate(outer):
+        g[:, GAIN_NAMES.index(n)] = ax[n][outer_idx[:, c]]
+    for n in inner:
+        g[:, GAIN_NAMES.index(n)] = 0.0
+    gains = np.repeat(g, n_x, axis=0)
+    index = np.zeros((n_o * n_x, len(data.free)), dtype=int)
+    for c, n in enumerate(outer):
+        index[:, data.free.index(n)] = np.repeat(outer_idx[:, c], n_x)
+    for c, n in enumerate(inner):
+        gains[:, GAIN_NAMES.index(n)] = np.tile(inner_grid[:, c], n_o)
+        index[:, data.free.index(n)] = np.tile(inner_idx[:, c], n_o)
+    feasible = _feasible(data, g, inner, inner_grid, omega)
+    objective = _objective(data, g, inner, inner_grid)
+    return Screen(gains, objective.ravel(), feasible.ravel(), index)
+
+
+def _stacked_terms(points: EvalPoints, g: NDArray[np.float64], corner: NDArray[np.float64],
+                   inner: list[str]) -> Terms:
+    """:func:`terms` of every row of ``g`` (shape (n_o, 7)) at once: each field gains a leading
+    axis of length ``n_o`` (``basis``: shape (n_o, n_inner, n)).
+
+    For one ``w0`` the entries are the corner's part (``terms`` at zero gains) plus the gains
+    times the entries of unit gains at a zero corner (they are affine in every gain but ``w0``),
+    so there are ``1 + n_gains`` calls of :func:`terms` per distinct ``w0``.
+    """
+    w0_at = GAIN_NAMES.index("w0")
+    linear = [i for i, n in enumerate(GAIN_NAMES) if i != w0_at and n not in inner and np.any(g[:, i] != 0.0)]
+    n_pt = len(points.omega)
+    fields = ("z11", "z12", "z21", "z22")
+    out = {f: np.empty((len(g), n_pt), dtype=complex) for f in fields}
+    basis = np.empty((len(g), len(inner), n_pt), dtype=complex)
+    w0s, which = np.unique(g[:, w0_at], return_inverse=True)
+    zero = np.zeros(4)
+    for u, w0 in enumerate(w0s):
+        rows = which == u
+        unit = np.zeros(7)
+        unit[w0_at] = w0
+        base = terms(points, unit, corner, inner)
+        pieces = []
+        for i in linear:
+            unit[i] = 1.0
+            pieces.append(terms(points, unit, zero, inner))
+            unit[i] = 0.0
+        coef = g[rows]
+        for f in fields:
+            z = np.repeat(getattr(base, f)[None, :], len(coef), axis=0)
+            for i, piece in zip(linear, pieces):
+                z += coef[:, i, None] * getattr(piece, f)[None, :]
+            out[f][rows] = z
+        basis[rows] = base.basis[None]
+    return Terms(z11=out["z11"], z12=out["z12"], z21=out["z21"], z22=out["z22"], basis=basis)
+
+
+def _z21_at(t: Terms, x: NDArray[np.float64]) -> NDArray[np.complex128]:
+    """``z21`` of stacked terms ``t`` at the inner-gain rows ``x`` (shape (n_x, n_inner)):
+    shape (n_o, n_x, n) (:meth:`Terms.z21_at` for every outer row)."""
+    z = np.repeat(t.z21[:, None, :], len(x), axis=1)
+    for c in range(x.shape[1]):
+        z += x[None, :, c, None] * t.basis[:, None, c, :]
+    return z
 
 
 def _feasible(data: DesignData, g: NDArray[np.float64], inner: list[str], x: NDArray[np.float64],
               omega: NDArray[np.float64]) -> NDArray[np.bool_]:
     """3a–3c with margin at the sample frequencies (least damped corner) and the noise limit,
-    for each inner-gain row of ``x`` (shape (n_x, n_inner)); shape (n_x,)."""
+    for each outer row of ``g`` (shape (n_o, 7)) and inner-gain row of ``x`` (shape
+    (n_x, n_inner)); shape (n_o, n_x)."""
     mu = data.margin
-    ok = np.ones(len(x), dtype=bool)
+    ok = np.ones((len(g), len(x)), dtype=bool)
     points = constraint_points(data, omega)
     for corner in data.stab:
-        t = terms(points, g, corner, inner)
-        if np.any(t.z11.real < mu * corner[1]) or np.any(t.z22.real < mu * corner[3]):
-            return np.zeros(len(x), dtype=bool)
-        a = 2 * t.z11.real * t.z22.real
-        p = t.z12[None, :] * t.z21_at(x)
+        t = _stacked_terms(points, g, corner, inner)
+        ok &= ~(np.any(t.z11.real < mu * corner[1], axis=1) | np.any(t.z22.real < mu * corner[3], axis=1))[:, None]
+        a = (2 * t.z11.real * t.z22.real)[:, None, :]                                   # (n_o, 1, n_omega)
+        p = t.z12[:, None, :] * _z21_at(t, x)                                           # (n_o, n_x, n_omega)
         q = (1 - mu) * a * a - 2 * a * p.real - p.imag ** 2
-        ok &= np.all(q >= 0, axis=1)
+        ok &= np.all(q >= 0, axis=2)
     if data.noise is not None:
         q_m, q_s, rate, limit = data.noise
-        master, slave = noise_terms(g, rate, inner).variances(q_m, q_s, x)
-        ok &= (master <= limit ** 2) & (slave <= limit ** 2)
+        for o, row in enumerate(g):
+            master, slave = noise_terms(row, rate, inner).variances(q_m, q_s, x)
+            ok[o] &= (master <= limit ** 2) & (slave <= limit ** 2)
     return ok
 
 
+BLOCK = 1 << 15
+"""Values per block of the objective's evaluation (the block's temporaries stay in cache)."""
+
+
 def _objective(data: DesignData, g: NDArray[np.float64], inner: list[str], x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The objective of each outer row of ``g`` (shape (n_o, 7)) and inner row of ``x``; shape (n_o, n_x)."""
     s = 1j * data.band[:, None]
     ze = data.env[None, :, 0] * s + data.env[None, :, 1] + data.env[None, :, 2] / s     # (n_band, n_env)
     points = EvalPoints.continuous(data.band, data.tau)
     # the corner enters z11 and z22 only, additively (m s + b): one set of terms, all corners at once
-    t = terms(points, g, np.zeros(4), inner)
-    c = data.corners
-    z11 = points.mass[None, :] * c[:, 0, None] + c[:, 1, None] + t.z11[None, :]          # (n_corner, n_band)
-    z22 = points.mass[None, :] * c[:, 2, None] + c[:, 3, None] + t.z22[None, :]
-    p = t.z12[None, :] * t.z21_at(x)                                                     # (n_x, n_band)
-    zt = z11[:, None, :, None] - p[None, :, :, None] / (z22[:, None, :, None] + ze[None, None])
-    vals = metric_values(zt / ze[None, None], data.metric, data.weight)                  # (n_corner, n_x)
-    return vals.max(axis=0) if data.robust == "worst" else vals.mean(axis=0)
+    t = _stacked_terms(points, g, np.zeros(4), inner)
+    p = t.z12[:, None, :] * _z21_at(t, x)                                               # (n_o, n_x, n_band)
+    masters, m_of = np.unique(data.corners[:, :2], axis=0, return_inverse=True)
+    slaves, s_of = np.unique(data.corners[:, 2:], axis=0, return_inverse=True)
+    mass = points.mass[None, None, :]
+    z11 = mass * masters[:, 0, None, None] + masters[:, 1, None, None] + t.z11[None]    # (n_m, n_o, n_band)
+    z22 = mass * slaves[:, 0, None, None] + slaves[:, 1, None, None] + t.z22[None]      # (n_s, n_o, n_band)
+    # z_t / z_e = z11 / z_e - p / ((z22 + z_e) z_e), in real and imaginary parts, with band and
+    # environment flattened into the last axis (long inner loops)
+    n_o, n_x, n_band = p.shape
+    n_env = ze.shape[1]
+    head = (z11[..., None] / ze).reshape(len(masters), 1, n_o, 1, ze.size)
+    tail = (1.0 / ((z22[..., None] + ze) * ze)).reshape(len(slaves), n_o, 1, ze.size)
+    h_re, h_im, t_re, t_im = head.real.copy(), head.imag.copy(), tail.real.copy(), tail.imag.copy()
+    p_re, p_im = p.real.copy(), p.imag.copy()
+    vals = np.empty((len(masters), len(slaves), n_o, n_x))
+    step = max(1, BLOCK // (len(masters) * len(slaves) * n_x * ze.size))
+    for o in range(0, n_o, step):
+        sl = slice(o, o + step)
+        pr, pi = np.repeat(p_re[sl], n_env, axis=-1), np.repeat(p_im[sl], n_env, axis=-1)   # (block, n_x, L)
+        q_re = pr * t_re[:, sl] - pi * t_im[:, sl]                                      # (n_s, block, n_x, L)
+        q_im = pr * t_im[:, sl] + pi * t_re[:, sl]
+        shape = (len(masters), len(slaves), len(pr), n_x, n_band, n_env)
+        vals[:, :, sl] = metric_values_parts((h_re[:, :, sl] - q_re).reshape(shape), (h_im[:, :, sl] - q_im).reshape(shape),
+                                             data.metric, data.weight)
+    per_corner = vals[m_of.ravel(), s_of.ravel()]                                       # (n_corner, n_o, n_x)
+    return per_corner.max(axis=0) if data.robust == "worst" else per_corner.mean(axis=0)
