@@ -97,20 +97,27 @@ def metric_values_parts(re: NDArray[np.float64], im: NDArray[np.float64], metric
         weighted ``|ln r|``).
     """
     n_freq, n_env = re.shape[-2:]
-    w = np.tile(weights / weights.mean(), n_freq)        # the weight of each (frequency, environment)
+    w = np.repeat((weights / weights.mean())[None, :], n_freq, axis=0).reshape(-1)   # per (frequency, environment)
     if metric not in METRICS:
         raise ValueError(f"unknown metric {metric!r}")
     if metric == "relative":
-        e = (re - 1.0) ** 2 + im * im
+        e = re - 1.0
+        e *= e
+        e += im * im
     else:
-        square = re * re + im * im
+        e = re * re                              # |r|²
+        e += im * im
         if metric == "magnitude_db":
-            e = 10.0 * np.log10(square)      # 20 log10 |r|
+            np.log10(e, out=e)
+            e *= 10.0                            # 20 log10 |r|
             e *= e
         else:
-            half = 0.5 * np.log(square)      # ln |r|
+            np.log(e, out=e)
+            e *= 0.5                             # ln |r|
+            e *= e
             phase = np.arctan2(im, re)
-            e = half * half + phase * phase
+            phase *= phase
+            e += phase
     e = e.reshape(*e.shape[:-2], n_freq * n_env)      # one long axis: fast reductions
     if metric == "worst_case":
         return np.max(np.sqrt(e) * w, axis=-1)
