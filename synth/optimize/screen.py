@@ -117,9 +117,10 @@ def screen(data: DesignData, omega: NDArray[np.float64], work: float = WORK) -> 
     ax = axes(data, len(omega), work)
     inner = [n for n in data.free if n in INNER]
     outer = [n for n in data.free if n not in INNER]
-    inner_grid = np.array(list(itertools.product(*[ax[n] for n in inner])), dtype=float).reshape(-1, len(inner))
-    inner_idx = np.array(list(itertools.product(*[range(len(ax[n])) for n in inner])), dtype=int).reshape(-1, len(inner))
-    outer_idx = np.array(list(itertools.product(*[range(len(ax[n])) for n in outer])), dtype=int).reshape(-1, len(outer))
+    inner_idx, outer_idx = _grid(ax, inner), _grid(ax, outer)
+    inner_grid = np.zeros(inner_idx.shape)
+    for c, n in enumerate(inner):
+        inner_grid[:, c] = ax[n][inner_idx[:, c]]
     n_o, n_x = len(outer_idx), len(inner_grid)
     g = np.repeat(data.fixed[None, :], n_o, axis=0)          # (n_o, 7): outer gains set, inner at 0
     for c, n in enumerate(outer):
@@ -136,6 +137,13 @@ def screen(data: DesignData, omega: NDArray[np.float64], work: float = WORK) -> 
     feasible = _feasible(data, g, inner, inner_grid, omega)
     objective = _objective(data, g, inner, inner_grid)
     return Screen(gains, objective.ravel(), feasible.ravel(), index)
+
+
+def _grid(ax: dict[str, NDArray[np.float64]], names: list[str]) -> NDArray[np.int64]:
+    """Every combination of grid indices along ``names`` (the last varying fastest), shape
+    (n_combinations, len(names)); one empty combination when ``names`` is empty."""
+    sizes = [len(ax[n]) for n in names]
+    return np.array(list(itertools.product(*[range(k) for k in sizes])), dtype=int).reshape(math.prod(sizes), len(names))
 
 
 def _stacked_terms(points: EvalPoints, g: NDArray[np.float64], corner: NDArray[np.float64],

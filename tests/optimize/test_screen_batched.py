@@ -52,8 +52,15 @@ PICKED = 400
 """Best feasible points, in (objective, position) order, that the start selection looks at."""
 
 
+VARIANTS = {"m_s_ff_alone": ("paper_example", ["controller.free=[m_s_ff]", "controller.gains.m_s_ff=0.0"]),
+            "no_feed_forward": ("davinci_psm", ["controller.free=[k, w0]"]),
+            "feed_forward_alone": ("opt_robust_box", ["controller.free=[m_s_ff, b_s_ff]"])}
+"""Edge cases of the grid's split: no outer gain, no inner gain, inner gains only."""
+
+
 def _joint(name: str) -> Joint:
-    problem = load_problem(FOUR_GAIN if name == "four_gain" else PROBLEMS / f"{name}.yaml")
+    source, overrides = VARIANTS.get(name, (name, []))
+    problem = load_problem(FOUR_GAIN if source == "four_gain" else PROBLEMS / f"{source}.yaml", overrides)
     return problem.joints[0]  # type: ignore[index]
 
 
@@ -119,7 +126,8 @@ def _picked(scr: Screen) -> NDArray[np.int64]:
     return pool[np.lexsort((np.arange(pool.size), scr.objective[pool]))][:PICKED]
 
 
-CASES = [(name, WORK) for name in [*PROBLEM_FILES, "four_gain"]] + [("davinci_psm", WARM), ("four_gain", WARM)]
+CASES = ([(name, WORK) for name in [*PROBLEM_FILES, "four_gain", *VARIANTS]]
+         + [("davinci_psm", WARM), ("four_gain", WARM)])
 
 
 @pytest.mark.parametrize(("name", "work"), CASES, ids=[f"{n}-{w:g}" for n, w in CASES])
