@@ -75,7 +75,7 @@ def metric_values(r: NDArray[np.complex128], metric: str, weights: NDArray[np.fl
 
 
 def metric_values_parts(re: NDArray[np.float64], im: NDArray[np.float64], metric: str,
-                        weights: NDArray[np.float64]) -> NDArray[np.float64]:
+                        weights: NDArray[np.float64], overwrite: bool = False) -> NDArray[np.float64]:
     """The metric of every leading index of the ratio ``re + j im`` (the one metric switch).
 
     ``|ln r|² = (ln |r|)² + (arg r)²`` is evaluated from ``ln(re² + im²) / 2`` and
@@ -89,6 +89,9 @@ def metric_values_parts(re: NDArray[np.float64], im: NDArray[np.float64], metric
     metric : {"log", "magnitude_db", "relative", "worst_case"}
     weights : ndarray of float, shape (n_env,)
         Environment weights, normalised to mean 1 here.
+    overwrite : bool
+        True lets the evaluation use ``re`` and ``im`` as its work space (their values are
+        lost; no temporaries of their size are allocated but one).
 
     Returns
     -------
@@ -96,32 +99,41 @@ def metric_values_parts(re: NDArray[np.float64], im: NDArray[np.float64], metric
         The mean weighted error over band and environments (``worst_case``: the largest
         weighted ``|ln r|``).
     """
-    n_freq, n_env = re.shape[-2:]
-    w = np.repeat((weights / weights.mean())[None, :], n_freq, axis=0).reshape(-1)   # per (frequency, environment)
     if metric not in METRICS:
         raise ValueError(f"unknown metric {metric!r}")
+    shape = re.shape
+    n_freq, n_env = shape[-2:]
+    n = n_freq * n_env
+    w = np.repeat((weights / weights.mean())[None, :], n_freq, axis=0).reshape(n)   # per (frequency, environment)
+    if not overwrite:
+        re, im = np.array(re, dtype=float), np.array(im, dtype=float)
+    re, im = re.reshape(*shape[:-2], n), im.reshape(*shape[:-2], n)     # one long axis: fast reductions
     if metric == "relative":
-        e = re - 1.0
-        e *= e
-        e += im * im
-    else:
-        e = re * re                              # |r|²
-        e += im * im
-        if metric == "magnitude_db":
-            np.log10(e, out=e)
-            e *= 10.0                            # 20 log10 |r|
-            e *= e
-        else:
-            np.log(e, out=e)
-            e *= 0.5                             # ln |r|
-            e *= e
-            phase = np.arctan2(im, re)
-            phase *= phase
-            e += phase
-    e = e.reshape(*e.shape[:-2], n_freq * n_env)      # one long axis: fast reductions
+        re -= 1.0                                # |r - 1|²
+        re *= re
+        im *= im
+        re += im
+        return (re @ w) / n
+    phase = np.arctan2(im, re) if metric in ("log", "worst_case") else None
+    re *= re                                     # |r|²
+    im *= im
+    re += im
+    if metric == "magnitude_db":
+        np.log10(re, out=re)
+        re *= 10.0                               # 20 log10 |r|
+        re *= re
+        return (re @ w) / n
+    assert phase is not None
+    np.log(re, out=re)                           # 2 ln |r|
+    re *= re
+    phase *= phase
     if metric == "worst_case":
-        return np.max(np.sqrt(e) * w, axis=-1)
-    return (e @ w) / (n_freq * n_env)
+        re *= 0.25
+        re += phase
+        np.sqrt(re, out=re)
+        re *= w
+        return np.max(re, axis=-1)
+    return (0.25 * (re @ w) + phase @ w) / n
 
 
 def metric_value(r: NDArray[np.complex128], metric: str, weights: NDArray[np.float64]) -> float:

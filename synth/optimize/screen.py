@@ -183,12 +183,13 @@ def _stacked_terms(points: EvalPoints, g: NDArray[np.float64], corner: NDArray[n
     return Terms(z11=out["z11"], z12=out["z12"], z21=out["z21"], z22=out["z22"], basis=basis)
 
 
-def _z21_at(t: Terms, x: NDArray[np.float64]) -> NDArray[np.complex128]:
-    """``z21`` of stacked terms ``t`` at the inner-gain rows ``x`` (shape (n_x, n_inner)):
-    shape (n_o, n_x, n) (:meth:`Terms.z21_at` for every outer row)."""
-    z = np.repeat(t.z21[:, None, :], len(x), axis=1)
+def _z21_at(z21: NDArray[np.complex128], basis: NDArray[np.complex128], x: NDArray[np.float64]) -> NDArray[np.complex128]:
+    """``z21`` of stacked terms (``z21`` shape (n_o, n), ``basis`` (n_o, n_inner, n)) at the
+    inner-gain rows ``x`` (shape (n_x, n_inner)): shape (n_o, n_x, n) (:meth:`Terms.z21_at`
+    for every outer row)."""
+    z = np.repeat(z21[:, None, :], len(x), axis=1)
     for c in range(x.shape[1]):
-        z += x[None, :, c, None] * t.basis[:, None, c, :]
+        z += x[None, :, c, None] * basis[:, None, c, :]
     return z
 
 
@@ -196,21 +197,27 @@ def _feasible(data: DesignData, g: NDArray[np.float64], inner: list[str], x: NDA
               omega: NDArray[np.float64]) -> NDArray[np.bool_]:
     """3a–3c with margin at the sample frequencies (least damped corner) and the noise limit,
     for each outer row of ``g`` (shape (n_o, 7)) and inner-gain row of ``x`` (shape
-    (n_x, n_inner)); shape (n_o, n_x)."""
+    (n_x, n_inner)); shape (n_o, n_x).  The outer rows that fail 3a/3b (or an earlier test)
+    are not evaluated further."""
     mu = data.margin
     ok = np.ones((len(g), len(x)), dtype=bool)
     points = constraint_points(data, omega)
+    step = max(1, BLOCK // (len(x) * len(omega)))
     for corner in data.stab:
         t = _stacked_terms(points, g, corner, inner)
         ok &= ~(np.any(t.z11.real < mu * corner[1], axis=1) | np.any(t.z22.real < mu * corner[3], axis=1))[:, None]
-        a = (2 * t.z11.real * t.z22.real)[:, None, :]                                   # (n_o, 1, n_omega)
-        p = t.z12[:, None, :] * _z21_at(t, x)                                           # (n_o, n_x, n_omega)
-        q = (1 - mu) * a * a - 2 * a * p.real - p.imag ** 2
-        ok &= np.all(q >= 0, axis=2)
+        a_all = 2 * t.z11.real * t.z22.real                                             # (n_o, n_omega)
+        live = np.flatnonzero(ok.any(axis=1))
+        for i in range(0, len(live), step):
+            rows = live[i:i + step]
+            a = a_all[rows][:, None, :]                                                 # (block, 1, n_omega)
+            p = t.z12[rows][:, None, :] * _z21_at(t.z21[rows], t.basis[rows], x)        # (block, n_x, n_omega)
+            q = (1 - mu) * a * a - 2 * a * p.real - p.imag ** 2
+            ok[rows] &= np.all(q >= 0, axis=2)
     if data.noise is not None:
         q_m, q_s, rate, limit = data.noise
-        for o, row in enumerate(g):
-            master, slave = noise_terms(row, rate, inner).variances(q_m, q_s, x)
+        for o in np.flatnonzero(ok.any(axis=1)):
+            master, slave = noise_terms(g[o], rate, inner).variances(q_m, q_s, x)
             ok[o] &= (master <= limit ** 2) & (slave <= limit ** 2)
     return ok
 
@@ -226,7 +233,7 @@ def _objective(data: DesignData, g: NDArray[np.float64], inner: list[str], x: ND
     points = EvalPoints.continuous(data.band, data.tau)
     # the corner enters z11 and z22 only, additively (m s + b): one set of terms, all corners at once
     t = _stacked_terms(points, g, np.zeros(4), inner)
-    p = t.z12[:, None, :] * _z21_at(t, x)                                               # (n_o, n_x, n_band)
+    p = t.z12[:, None, :] * _z21_at(t.z21, t.basis, x)                                             # (n_o, n_x, n_band)
     masters, m_of = np.unique(data.corners[:, :2], axis=0, return_inverse=True)
     slaves, s_of = np.unique(data.corners[:, 2:], axis=0, return_inverse=True)
     mass = points.mass[None, None, :]
@@ -242,13 +249,26 @@ def _objective(data: DesignData, g: NDArray[np.float64], inner: list[str], x: ND
     p_re, p_im = p.real.copy(), p.imag.copy()
     vals = np.empty((len(masters), len(slaves), n_o, n_x))
     step = max(1, BLOCK // (len(masters) * len(slaves) * n_x * ze.size))
+    per_row = n_x * ze.size                                                               # values per outer row and part
+    q_re, q_im, q_tmp = (np.empty(len(slaves) * step * per_row) for _ in range(3))
+    r_re, r_im = (np.empty(len(masters) * len(slaves) * step * per_row) for _ in range(2))
     for o in range(0, n_o, step):
         sl = slice(o, o + step)
+        k = len(p_re[sl])
         pr, pi = np.repeat(p_re[sl], n_env, axis=-1), np.repeat(p_im[sl], n_env, axis=-1)   # (block, n_x, L)
-        q_re = pr * t_re[:, sl] - pi * t_im[:, sl]                                      # (n_s, block, n_x, L)
-        q_im = pr * t_im[:, sl] + pi * t_re[:, sl]
-        shape = (len(masters), len(slaves), len(pr), n_x, n_band, n_env)
-        vals[:, :, sl] = metric_values_parts((h_re[:, :, sl] - q_re).reshape(shape), (h_im[:, :, sl] - q_im).reshape(shape),
-                                             data.metric, data.weight)
+        shape = (len(slaves), k, n_x, ze.size)
+        qr, qi, qt = (b[:math.prod(shape)].reshape(shape) for b in (q_re, q_im, q_tmp))
+        np.multiply(pr, t_re[:, sl], out=qr)                                              # q = p · tail
+        np.multiply(pi, t_im[:, sl], out=qt)
+        qr -= qt
+        np.multiply(pr, t_im[:, sl], out=qi)
+        np.multiply(pi, t_re[:, sl], out=qt)
+        qi += qt
+        shape = (len(masters), len(slaves), k, n_x, ze.size)
+        rr, ri = (b[:math.prod(shape)].reshape(shape) for b in (r_re, r_im))
+        np.subtract(h_re[:, :, sl], qr, out=rr)                                           # z_t / z_e = head - q
+        np.subtract(h_im[:, :, sl], qi, out=ri)
+        shape = (len(masters), len(slaves), k, n_x, n_band, n_env)
+        vals[:, :, sl] = metric_values_parts(rr.reshape(shape), ri.reshape(shape), data.metric, data.weight, overwrite=True)
     per_corner = vals[m_of.ravel(), s_of.ravel()]                                       # (n_corner, n_o, n_x)
     return per_corner.max(axis=0) if data.robust == "worst" else per_corner.mean(axis=0)
