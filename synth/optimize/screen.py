@@ -157,29 +157,32 @@ def _stacked_terms(points: EvalPoints, g: NDArray[np.float64], corner: NDArray[n
     """
     w0_at = GAIN_NAMES.index("w0")
     linear = [i for i, n in enumerate(GAIN_NAMES) if i != w0_at and n not in inner and np.any(g[:, i] != 0.0)]
-    n_pt = len(points.omega)
-    fields = ("z11", "z12", "z21", "z22")
-    out = {f: np.empty((len(g), n_pt), dtype=complex) for f in fields}
-    basis = np.empty((len(g), len(inner), n_pt), dtype=complex)
     w0s, which = np.unique(g[:, w0_at], return_inverse=True)
+    which = which.ravel()
+    fields = ("z11", "z12", "z21", "z22")
+    base: dict[str, list[NDArray[np.complex128]]] = {f: [] for f in (*fields, "basis")}
+    piece: dict[str, list[list[NDArray[np.complex128]]]] = {f: [[] for _ in linear] for f in fields}
     zero = np.zeros(4)
-    for u, w0 in enumerate(w0s):
-        rows = which == u
+    for w0 in w0s:
         unit = np.zeros(7)
         unit[w0_at] = w0
-        base = terms(points, unit, corner, inner)
-        pieces = []
-        for i in linear:
+        t = terms(points, unit, corner, inner)
+        for f in base:
+            base[f].append(getattr(t, f))
+        for c, i in enumerate(linear):
             unit[i] = 1.0
-            pieces.append(terms(points, unit, zero, inner))
+            t = terms(points, unit, zero, inner)
             unit[i] = 0.0
-        coef = g[rows]
-        for f in fields:
-            z = np.repeat(getattr(base, f)[None, :], len(coef), axis=0)
-            for i, piece in zip(linear, pieces):
-                z += coef[:, i, None] * getattr(piece, f)[None, :]
-            out[f][rows] = z
-        basis[rows] = base.basis[None]
+            for f in fields:
+                piece[f][c].append(getattr(t, f))
+    coef = g[:, linear].astype(complex)      # complex × complex: no casting inside the broadcast
+    out = {}
+    for f in fields:
+        z = np.array(base[f])[which]                                                    # (n_o, n)
+        for c in range(len(linear)):
+            z += coef[:, c, None] * np.array(piece[f][c])[which]
+        out[f] = z
+    basis = np.array(base["basis"])[which]
     return Terms(z11=out["z11"], z12=out["z12"], z21=out["z21"], z22=out["z22"], basis=basis)
 
 
@@ -188,8 +191,9 @@ def _z21_at(z21: NDArray[np.complex128], basis: NDArray[np.complex128], x: NDArr
     inner-gain rows ``x`` (shape (n_x, n_inner)): shape (n_o, n_x, n) (:meth:`Terms.z21_at`
     for every outer row)."""
     z = np.repeat(z21[:, None, :], len(x), axis=1)
+    xc = x.astype(complex)                   # complex × complex: no casting inside the broadcast
     for c in range(x.shape[1]):
-        z += x[None, :, c, None] * basis[:, None, c, :]
+        z += xc[None, :, c, None] * basis[:, None, c, :]
     return z
 
 
@@ -222,7 +226,7 @@ def _feasible(data: DesignData, g: NDArray[np.float64], inner: list[str], x: NDA
     return ok
 
 
-BLOCK = 1 << 15
+BLOCK = 1 << 14
 """Values per block of the objective's evaluation (the block's temporaries stay in cache)."""
 
 
