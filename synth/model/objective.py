@@ -75,7 +75,7 @@ def metric_values(r: NDArray[np.complex128], metric: str, weights: NDArray[np.fl
 
 
 def metric_values_parts(re: NDArray[np.float64], im: NDArray[np.float64], metric: str,
-                        weights: NDArray[np.float64], overwrite: bool = False) -> NDArray[np.float64]:
+                        weights: NDArray[np.float64], scratch: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
     """The metric of every leading index of the ratio ``re + j im`` (the one metric switch).
 
     ``|ln r|² = (ln |r|)² + (arg r)²`` is evaluated from ``ln(re² + im²) / 2`` and
@@ -89,9 +89,9 @@ def metric_values_parts(re: NDArray[np.float64], im: NDArray[np.float64], metric
     metric : {"log", "magnitude_db", "relative", "worst_case"}
     weights : ndarray of float, shape (n_env,)
         Environment weights, normalised to mean 1 here.
-    overwrite : bool
-        True lets the evaluation use ``re`` and ``im`` as its work space (their values are
-        lost; no temporaries of their size are allocated but one).
+    scratch : ndarray of float, optional
+        An array of the shape of ``re``.  When given, ``re``, ``im`` and ``scratch`` are the
+        evaluation's work space (their values are lost) and no array of their size is allocated.
 
     Returns
     -------
@@ -105,16 +105,16 @@ def metric_values_parts(re: NDArray[np.float64], im: NDArray[np.float64], metric
     n_freq, n_env = shape[-2:]
     n = n_freq * n_env
     w = np.repeat((weights / weights.mean())[None, :], n_freq, axis=0).reshape(n)   # per (frequency, environment)
-    if not overwrite:
-        re, im = np.array(re, dtype=float), np.array(im, dtype=float)
-    re, im = re.reshape(*shape[:-2], n), im.reshape(*shape[:-2], n)     # one long axis: fast reductions
+    if scratch is None:
+        re, im, scratch = np.array(re, dtype=float), np.array(im, dtype=float), np.empty(shape)
+    re, im, scratch = (a.reshape(*shape[:-2], n) for a in (re, im, scratch))   # one long axis: fast reductions
     if metric == "relative":
         re -= 1.0                                # |r - 1|²
         re *= re
         im *= im
         re += im
         return (re @ w) / n
-    phase = np.arctan2(im, re) if metric in ("log", "worst_case") else None
+    phase = np.arctan2(im, re, out=scratch) if metric in ("log", "worst_case") else None
     re *= re                                     # |r|²
     im *= im
     re += im

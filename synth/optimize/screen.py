@@ -13,12 +13,12 @@ the master feed-forward: the *outer* gains) the slave feed-forward ``x`` enters
 ``z21 = z21⁰ + x·(D s F2, D F1)`` linearly, so all inner combinations are one broadcast.  The
 outer combinations are a leading axis too: for one ``w0`` every entry of
 :func:`~synth.optimize.constraints.terms` is affine in the other gains (its docstring's
-``K_ij``), so the terms of all outer combinations are a matrix product of their gains with
-the terms of unit gains — a few :func:`terms` calls per distinct ``w0``, not one per point.
-The objective's arrays are ``(master part, slave part, outer, inner, band, environment)``,
-evaluated in blocks of outer combinations that stay in cache; the robot box's corners enter
-``z11`` (master mass and damping) and ``z22`` (slave) separately, so the division by
-``z22 + z_e`` is done once per slave part, not per corner.
+``K_ij``), so the terms of any outer combination are the terms of unit gains weighted by its
+gains — a few :func:`terms` calls per distinct ``w0``, not one per point.  Everything else is
+evaluated in blocks of outer combinations whose arrays stay in cache, with the objective's
+arrays shaped ``(master part, slave part, outer, inner, band × environment)``: the robot
+box's corners enter ``z11`` (master mass and damping) and ``z22`` (slave) separately, so the
+division by ``z22 + z_e`` is done once per slave part, not per corner.
 """
 
 from __future__ import annotations
@@ -134,8 +134,7 @@ def screen(data: DesignData, omega: NDArray[np.float64], work: float = WORK) -> 
     for c, n in enumerate(inner):
         gains[:, GAIN_NAMES.index(n)] = np.tile(inner_grid[:, c], n_o)
         index[:, data.free.index(n)] = np.tile(inner_idx[:, c], n_o)
-    feasible = _feasible(data, g, inner, inner_grid, omega)
-    objective = _objective(data, g, inner, inner_grid)
+    feasible, objective = _evaluate(data, g, inner, inner_grid, omega)
     return Screen(gains, objective.ravel(), feasible.ravel(), index)
 
 
@@ -151,9 +150,9 @@ def _stacked_terms(points: EvalPoints, g: NDArray[np.float64], corner: NDArray[n
     """:func:`terms` of every row of ``g`` (shape (n_o, 7)) at once: each field gains a leading
     axis of length ``n_o`` (``basis``: shape (n_o, n_inner, n)).
 
-    For one ``w0`` the entries are the corner's part (``terms`` at zero gains) plus the gains
-    times the entries of unit gains at a zero corner (they are affine in every gain but ``w0``),
-    so there are ``1 + n_gains`` calls of :func:`terms` per distinct ``w0``.
+    For one ``w0`` the entries are the corner's part (``terms`` with every other gain at zero)
+    plus the gains times the entries of unit gains at a zero corner (they are affine in every
+    gain but ``w0``), so there are ``1 + n_gains`` calls of :func:`terms` per distinct ``w0``.
     """
     w0_at = GAIN_NAMES.index("w0")
     linear = [i for i, n in enumerate(GAIN_NAMES) if i != w0_at and n not in inner and np.any(g[:, i] != 0.0)]
@@ -162,7 +161,6 @@ def _stacked_terms(points: EvalPoints, g: NDArray[np.float64], corner: NDArray[n
     fields = ("z11", "z12", "z21", "z22")
     base: dict[str, list[NDArray[np.complex128]]] = {f: [] for f in (*fields, "basis")}
     piece: dict[str, list[list[NDArray[np.complex128]]]] = {f: [[] for _ in linear] for f in fields}
-    zero = np.zeros(4)
     for w0 in w0s:
         unit = np.zeros(7)
         unit[w0_at] = w0
@@ -171,7 +169,7 @@ def _stacked_terms(points: EvalPoints, g: NDArray[np.float64], corner: NDArray[n
             base[f].append(getattr(t, f))
         for c, i in enumerate(linear):
             unit[i] = 1.0
-            t = terms(points, unit, zero, inner)
+            t = terms(points, unit, np.zeros(4), inner)
             unit[i] = 0.0
             for f in fields:
                 piece[f][c].append(getattr(t, f))
@@ -182,42 +180,68 @@ def _stacked_terms(points: EvalPoints, g: NDArray[np.float64], corner: NDArray[n
         for c in range(len(linear)):
             z += coef[:, c, None] * np.array(piece[f][c])[which]
         out[f] = z
-    basis = np.array(base["basis"])[which]
-    return Terms(z11=out["z11"], z12=out["z12"], z21=out["z21"], z22=out["z22"], basis=basis)
+    return Terms(z11=out["z11"], z12=out["z12"], z21=out["z21"], z22=out["z22"], basis=np.array(base["basis"])[which])
 
 
-def _z21_at(z21: NDArray[np.complex128], basis: NDArray[np.complex128], x: NDArray[np.float64]) -> NDArray[np.complex128]:
-    """``z21`` of stacked terms (``z21`` shape (n_o, n), ``basis`` (n_o, n_inner, n)) at the
-    inner-gain rows ``x`` (shape (n_x, n_inner)): shape (n_o, n_x, n) (:meth:`Terms.z21_at`
-    for every outer row)."""
-    z = np.repeat(z21[:, None, :], len(x), axis=1)
+def _rows(t: Terms, rows: slice) -> Terms:
+    """The outer ``rows`` of stacked terms (views)."""
+    return Terms(z11=t.z11[rows], z12=t.z12[rows], z21=t.z21[rows], z22=t.z22[rows], basis=t.basis[rows])
+
+
+BLOCK = 1 << 16
+"""Values per block of the evaluation (the block's arrays stay in cache)."""
+
+
+def _evaluate(data: DesignData, g: NDArray[np.float64], inner: list[str], x: NDArray[np.float64],
+              omega: NDArray[np.float64]) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+    """Feasibility and objective of each outer row of ``g`` (shape (n_o, 7)) and inner-gain
+    row of ``x`` (shape (n_x, n_inner)), each shape (n_o, n_x), in blocks of outer rows."""
+    n_o = len(g)
+    cons = constraint_points(data, omega)
+    stab = [(corner, _stacked_terms(cons, g, corner, inner)) for corner in data.stab]
+    feasible = np.empty((n_o, len(x)), dtype=bool)
+    step = max(1, BLOCK // (len(x) * len(omega)))
+    for o in range(0, n_o, step):
+        rows = slice(o, o + step)
+        feasible[rows] = _feasible(data, [(c, _rows(t, rows)) for c, t in stab], g[rows], inner, x)
+    band = _stacked_terms(EvalPoints.continuous(data.band, data.tau), g, np.zeros(4), inner)
+    obj = _Objective(data, len(x))
+    objective = np.empty((n_o, len(x)))
+    step = max(1, BLOCK // obj.per_row)
+    for o in range(0, n_o, step):
+        rows = slice(o, o + step)
+        objective[rows] = obj(_rows(band, rows), x)
+    return feasible, objective
+
+
+def _z21_at(t: Terms, x: NDArray[np.float64]) -> NDArray[np.complex128]:
+    """``z21`` of stacked terms ``t`` at the inner-gain rows ``x`` (shape (n_x, n_inner)):
+    shape (n_rows, n_x, n) (:meth:`Terms.z21_at` for every outer row)."""
+    z = np.repeat(t.z21[:, None, :], len(x), axis=1)
     xc = x.astype(complex)                   # complex × complex: no casting inside the broadcast
     for c in range(x.shape[1]):
-        z += xc[None, :, c, None] * basis[:, None, c, :]
+        z += xc[None, :, c, None] * t.basis[:, None, c, :]
     return z
 
 
-def _feasible(data: DesignData, g: NDArray[np.float64], inner: list[str], x: NDArray[np.float64],
-              omega: NDArray[np.float64]) -> NDArray[np.bool_]:
-    """3a–3c with margin at the sample frequencies (least damped corner) and the noise limit,
-    for each outer row of ``g`` (shape (n_o, 7)) and inner-gain row of ``x`` (shape
-    (n_x, n_inner)); shape (n_o, n_x).  The outer rows that fail 3a/3b (or an earlier test)
-    are not evaluated further."""
+def _feasible(data: DesignData, stab: list[tuple[NDArray[np.float64], Terms]], g: NDArray[np.float64],
+              inner: list[str], x: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """3a–3c with margin at the sample frequencies (``stab``: each least damped corner with
+    the terms of the outer rows ``g`` there) and the noise limit, for each outer row and
+    inner-gain row of ``x``; shape (n_rows, n_x).  Rows that fail 3a/3b or 3c are not
+    evaluated further."""
     mu = data.margin
     ok = np.ones((len(g), len(x)), dtype=bool)
-    points = constraint_points(data, omega)
-    step = max(1, BLOCK // (len(x) * len(omega)))
-    for corner in data.stab:
-        t = _stacked_terms(points, g, corner, inner)
+    for corner, t in stab:
         ok &= ~(np.any(t.z11.real < mu * corner[1], axis=1) | np.any(t.z22.real < mu * corner[3], axis=1))[:, None]
-        a_all = 2 * t.z11.real * t.z22.real                                             # (n_o, n_omega)
         live = np.flatnonzero(ok.any(axis=1))
-        for i in range(0, len(live), step):
-            rows = live[i:i + step]
-            a = a_all[rows][:, None, :]                                                 # (block, 1, n_omega)
-            p = t.z12[rows][:, None, :] * _z21_at(t.z21[rows], t.basis[rows], x)        # (block, n_x, n_omega)
-            q = (1 - mu) * a * a - 2 * a * p.real - p.imag ** 2
-            ok[rows] &= np.all(q >= 0, axis=2)
+        if live.size == 0:
+            return ok
+        t = Terms(*(getattr(t, f)[live] for f in ("z11", "z12", "z21", "z22", "basis")))
+        a = (2 * t.z11.real * t.z22.real)[:, None, :]                                   # (n_live, 1, n_omega)
+        p = t.z12[:, None, :] * _z21_at(t, x)                                           # (n_live, n_x, n_omega)
+        q = (1 - mu) * a * a - 2 * a * p.real - p.imag ** 2
+        ok[live] &= np.all(q >= 0, axis=2)
     if data.noise is not None:
         q_m, q_s, rate, limit = data.noise
         for o in np.flatnonzero(ok.any(axis=1)):
@@ -226,53 +250,68 @@ def _feasible(data: DesignData, g: NDArray[np.float64], inner: list[str], x: NDA
     return ok
 
 
-BLOCK = 1 << 14
-"""Values per block of the objective's evaluation (the block's temporaries stay in cache)."""
+class _Objective:
+    """The objective of blocks of outer rows, with the work arrays of a block kept between
+    blocks.
 
+    ``z_t / z_e = z11 / z_e − p / ((z22 + z_e) z_e)`` in real and imaginary parts, band and
+    environment flattened into one last axis (long inner loops): the ``head`` per master part,
+    the ``tail`` per slave part, ``p = z12 z21`` per inner row.
+    """
 
-def _objective(data: DesignData, g: NDArray[np.float64], inner: list[str], x: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The objective of each outer row of ``g`` (shape (n_o, 7)) and inner row of ``x``; shape (n_o, n_x)."""
-    s = 1j * data.band[:, None]
-    ze = data.env[None, :, 0] * s + data.env[None, :, 1] + data.env[None, :, 2] / s     # (n_band, n_env)
-    points = EvalPoints.continuous(data.band, data.tau)
-    # the corner enters z11 and z22 only, additively (m s + b): one set of terms, all corners at once
-    t = _stacked_terms(points, g, np.zeros(4), inner)
-    p = t.z12[:, None, :] * _z21_at(t.z21, t.basis, x)                                             # (n_o, n_x, n_band)
-    masters, m_of = np.unique(data.corners[:, :2], axis=0, return_inverse=True)
-    slaves, s_of = np.unique(data.corners[:, 2:], axis=0, return_inverse=True)
-    mass = points.mass[None, None, :]
-    z11 = mass * masters[:, 0, None, None] + masters[:, 1, None, None] + t.z11[None]    # (n_m, n_o, n_band)
-    z22 = mass * slaves[:, 0, None, None] + slaves[:, 1, None, None] + t.z22[None]      # (n_s, n_o, n_band)
-    # z_t / z_e = z11 / z_e - p / ((z22 + z_e) z_e), in real and imaginary parts, with band and
-    # environment flattened into the last axis (long inner loops)
-    n_o, n_x, n_band = p.shape
-    n_env = ze.shape[1]
-    head = (z11[..., None] / ze).reshape(len(masters), 1, n_o, 1, ze.size)
-    tail = (1.0 / ((z22[..., None] + ze) * ze)).reshape(len(slaves), n_o, 1, ze.size)
-    h_re, h_im, t_re, t_im = head.real.copy(), head.imag.copy(), tail.real.copy(), tail.imag.copy()
-    p_re, p_im = p.real.copy(), p.imag.copy()
-    vals = np.empty((len(masters), len(slaves), n_o, n_x))
-    step = max(1, BLOCK // (len(masters) * len(slaves) * n_x * ze.size))
-    per_row = n_x * ze.size                                                               # values per outer row and part
-    q_re, q_im, q_tmp = (np.empty(len(slaves) * step * per_row) for _ in range(3))
-    r_re, r_im = (np.empty(len(masters) * len(slaves) * step * per_row) for _ in range(2))
-    for o in range(0, n_o, step):
-        sl = slice(o, o + step)
-        k = len(p_re[sl])
-        pr, pi = np.repeat(p_re[sl], n_env, axis=-1), np.repeat(p_im[sl], n_env, axis=-1)   # (block, n_x, L)
-        shape = (len(slaves), k, n_x, ze.size)
-        qr, qi, qt = (b[:math.prod(shape)].reshape(shape) for b in (q_re, q_im, q_tmp))
-        np.multiply(pr, t_re[:, sl], out=qr)                                              # q = p · tail
-        np.multiply(pi, t_im[:, sl], out=qt)
+    def __init__(self, data: DesignData, n_x: int) -> None:
+        self.data = data
+        s = 1j * data.band[:, None]
+        self.ze = data.env[None, :, 0] * s + data.env[None, :, 1] + data.env[None, :, 2] / s    # (n_band, n_env)
+        self.mass = 1j * data.band
+        self.masters, m_of = np.unique(data.corners[:, :2], axis=0, return_inverse=True)
+        self.slaves, s_of = np.unique(data.corners[:, 2:], axis=0, return_inverse=True)
+        self.m_of, self.s_of = m_of.ravel(), s_of.ravel()
+        self.n_x = n_x
+        self.per_row = len(self.masters) * len(self.slaves) * n_x * self.ze.size
+        size = max(self.per_row, BLOCK)
+        self.work = [np.empty(size) for _ in range(3)]                  # z_t / z_e (re, im) and the metric's scratch
+        self.q = [np.empty(size // len(self.masters)) for _ in range(3)]  # p · tail (re, im) and a product
+
+    def __call__(self, t: Terms, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The objective of the outer rows of ``t`` (terms at the band, zero corner) and each
+        inner row of ``x``: shape (n_rows, n_x).
+
+        Parameters
+        ----------
+        t : Terms
+            Stacked terms of the rows.
+        x : ndarray, shape (n_x, n_inner)
+
+        Returns
+        -------
+        ndarray of float, shape (n_rows, n_x)
+        """
+        data, ze, n_m, n_s = self.data, self.ze, len(self.masters), len(self.slaves)
+        n_band, n_env = ze.shape
+        k = len(t.z11)
+        mass = self.mass[None, None, :]
+        z11 = mass * self.masters[:, 0, None, None] + self.masters[:, 1, None, None] + t.z11[None]   # (n_m, k, n_band)
+        z22 = mass * self.slaves[:, 0, None, None] + self.slaves[:, 1, None, None] + t.z22[None]    # (n_s, k, n_band)
+        head = (z11[..., None] / ze).reshape(n_m, 1, k, 1, ze.size)
+        tail = (1.0 / ((z22[..., None] + ze) * ze)).reshape(n_s, k, 1, ze.size)
+        p = np.repeat(t.z12[:, None, :] * _z21_at(t, x), n_env, axis=-1)                          # (k, n_x, L)
+        h_re, h_im, t_re, t_im, p_re, p_im = (np.ascontiguousarray(a) for a in
+                                              (head.real, head.imag, tail.real, tail.imag, p.real, p.imag))
+        shape = (n_s, k, self.n_x, ze.size)
+        qr, qi, qt = (b[:math.prod(shape)].reshape(shape) for b in self.q)
+        np.multiply(p_re, t_re, out=qr)                                                           # q = p · tail
+        np.multiply(p_im, t_im, out=qt)
         qr -= qt
-        np.multiply(pr, t_im[:, sl], out=qi)
-        np.multiply(pi, t_re[:, sl], out=qt)
+        np.multiply(p_re, t_im, out=qi)
+        np.multiply(p_im, t_re, out=qt)
         qi += qt
-        shape = (len(masters), len(slaves), k, n_x, ze.size)
-        rr, ri = (b[:math.prod(shape)].reshape(shape) for b in (r_re, r_im))
-        np.subtract(h_re[:, :, sl], qr, out=rr)                                           # z_t / z_e = head - q
-        np.subtract(h_im[:, :, sl], qi, out=ri)
-        shape = (len(masters), len(slaves), k, n_x, n_band, n_env)
-        vals[:, :, sl] = metric_values_parts(rr.reshape(shape), ri.reshape(shape), data.metric, data.weight, overwrite=True)
-    per_corner = vals[m_of.ravel(), s_of.ravel()]                                       # (n_corner, n_o, n_x)
-    return per_corner.max(axis=0) if data.robust == "worst" else per_corner.mean(axis=0)
+        shape = (n_m, n_s, k, self.n_x, ze.size)
+        rr, ri, scratch = (b[:math.prod(shape)].reshape(shape) for b in self.work)
+        np.subtract(h_re, qr, out=rr)                                                             # z_t / z_e = head - q
+        np.subtract(h_im, qi, out=ri)
+        shape = (n_m, n_s, k, self.n_x, n_band, n_env)
+        vals = metric_values_parts(rr.reshape(shape), ri.reshape(shape), data.metric, data.weight,
+                                   scratch=scratch.reshape(shape))                                 # (n_m, n_s, k, n_x)
+        per_corner = vals[self.m_of, self.s_of]                                                   # (n_corner, k, n_x)
+        return per_corner.max(axis=0) if data.robust == "worst" else per_corner.mean(axis=0)
