@@ -145,42 +145,70 @@ def _grid(ax: dict[str, NDArray[np.float64]], names: list[str]) -> NDArray[np.in
     return np.array(list(itertools.product(*[range(k) for k in sizes])), dtype=int).reshape(math.prod(sizes), len(names))
 
 
-def _stacked_terms(points: EvalPoints, g: NDArray[np.float64], corner: NDArray[np.float64],
-                   inner: list[str]) -> Terms:
-    """:func:`terms` of every row of ``g`` (shape (n_o, 7)) at once: each field gains a leading
-    axis of length ``n_o`` (``basis``: shape (n_o, n_inner, n)).
+@dataclass(frozen=True)
+class _Affine:
+    """:func:`terms` of outer rows of gains through unit gains.
 
     For one ``w0`` the entries are the corner's part (``terms`` with every other gain at zero)
     plus the gains times the entries of unit gains at a zero corner (they are affine in every
-    gain but ``w0``), so there are ``1 + n_gains`` calls of :func:`terms` per distinct ``w0``.
+    gain but ``w0``), so there are ``1 + n_gains`` calls of :func:`terms` per distinct ``w0``
+    (``n_gains``: the gains other than ``w0`` and the inner ones that are nonzero in a row).
     """
-    w0_at = GAIN_NAMES.index("w0")
-    linear = [i for i, n in enumerate(GAIN_NAMES) if i != w0_at and n not in inner and np.any(g[:, i] != 0.0)]
-    w0s, which = np.unique(g[:, w0_at], return_inverse=True)
-    which = which.ravel()
-    fields = ("z11", "z12", "z21", "z22")
-    base: dict[str, list[NDArray[np.complex128]]] = {f: [] for f in (*fields, "basis")}
-    piece: dict[str, list[list[NDArray[np.complex128]]]] = {f: [[] for _ in linear] for f in fields}
-    for w0 in w0s:
-        unit = np.zeros(7)
-        unit[w0_at] = w0
-        t = terms(points, unit, corner, inner)
-        for f in base:
-            base[f].append(getattr(t, f))
-        for c, i in enumerate(linear):
-            unit[i] = 1.0
-            t = terms(points, unit, np.zeros(4), inner)
-            unit[i] = 0.0
-            for f in fields:
-                piece[f][c].append(getattr(t, f))
-    coef = g[:, linear].astype(complex)      # complex × complex: no casting inside the broadcast
-    out = {}
-    for f in fields:
-        z = np.array(base[f])[which]                                                    # (n_o, n)
-        for c in range(len(linear)):
-            z += coef[:, c, None] * np.array(piece[f][c])[which]
-        out[f] = z
-    return Terms(z11=out["z11"], z12=out["z12"], z21=out["z21"], z22=out["z22"], basis=np.array(base["basis"])[which])
+
+    which: NDArray[np.int64]
+    """(n_o,): each row's ``w0`` among the distinct ones."""
+    coef: NDArray[np.complex128]
+    """(n_o, n_gains): each row's values of those gains."""
+    base: dict[str, NDArray[np.complex128]]
+    """Field -> the corner's part, (n_w0, n); ``basis`` -> (n_w0, n_inner, n)."""
+    piece: dict[str, NDArray[np.complex128]]
+    """Field -> the unit gains' entries, (n_gains, n_w0, n)."""
+
+    @classmethod
+    def build(cls, points: EvalPoints, g: NDArray[np.float64], corner: NDArray[np.float64],
+              inner: list[str]) -> "_Affine":
+        """The unit-gain terms of the rows of ``g`` (shape (n_o, 7)) at ``points`` and ``corner``."""
+        w0_at = GAIN_NAMES.index("w0")
+        linear = [i for i, n in enumerate(GAIN_NAMES) if i != w0_at and n not in inner and np.any(g[:, i] != 0.0)]
+        w0s, which = np.unique(g[:, w0_at], return_inverse=True)
+        base: dict[str, list[NDArray[np.complex128]]] = {f: [] for f in (*_FIELDS, "basis")}
+        piece: dict[str, list[NDArray[np.complex128]]] = {f: [] for f in _FIELDS}
+        for i in [None, *linear]:
+            for w0 in w0s:
+                unit = np.zeros(7)
+                unit[w0_at] = w0
+                if i is None:
+                    t = terms(points, unit, corner, inner)
+                    for f in base:
+                        base[f].append(getattr(t, f))
+                else:
+                    unit[i] = 1.0
+                    t = terms(points, unit, np.zeros(4), inner)
+                    for f in _FIELDS:
+                        piece[f].append(getattr(t, f))
+        n = len(points.omega)
+        return cls(which=which.ravel(), coef=g[:, linear].astype(complex),   # complex × complex: no casting
+                   base={f: np.array(v) for f, v in base.items()},
+                   piece={f: np.array(v, dtype=complex).reshape(len(linear), len(w0s), n) for f, v in piece.items()})
+
+    def at(self, rows: slice) -> Terms:
+        """The terms of the outer ``rows``, each field with a leading row axis (``basis``:
+        (n_rows, n_inner, n))."""
+        which, coef = self.which[rows], self.coef[rows]
+        out = {}
+        tmp = np.empty((len(which), self.base["z11"].shape[1]), dtype=complex)
+        for f in _FIELDS:
+            z = np.take(self.base[f], which, axis=0)
+            for c in range(coef.shape[1]):
+                np.take(self.piece[f][c], which, axis=0, out=tmp)
+                tmp *= coef[:, c, None]
+                z += tmp
+            out[f] = z
+        return Terms(z11=out["z11"], z12=out["z12"], z21=out["z21"], z22=out["z22"],
+                     basis=np.take(self.base["basis"], which, axis=0))
+
+
+_FIELDS = ("z11", "z12", "z21", "z22")
 
 
 def _rows(t: Terms, rows: slice) -> Terms:
@@ -191,26 +219,36 @@ def _rows(t: Terms, rows: slice) -> Terms:
 BLOCK = 1 << 16
 """Values per block of the evaluation (the block's arrays stay in cache)."""
 
+CHUNK = 1 << 15
+"""Complex values per entry of the terms of a chunk of outer rows (evaluated block by block)."""
+
 
 def _evaluate(data: DesignData, g: NDArray[np.float64], inner: list[str], x: NDArray[np.float64],
               omega: NDArray[np.float64]) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
     """Feasibility and objective of each outer row of ``g`` (shape (n_o, 7)) and inner-gain
-    row of ``x`` (shape (n_x, n_inner)), each shape (n_o, n_x), in blocks of outer rows."""
+    row of ``x`` (shape (n_x, n_inner)), each shape (n_o, n_x): the terms of a chunk of outer
+    rows at a time, evaluated in blocks of rows."""
     n_o = len(g)
     cons = constraint_points(data, omega)
-    stab = [(corner, _stacked_terms(cons, g, corner, inner)) for corner in data.stab]
-    feasible = np.empty((n_o, len(x)), dtype=bool)
-    step = max(1, BLOCK // (len(x) * len(omega)))
-    for o in range(0, n_o, step):
-        rows = slice(o, o + step)
-        feasible[rows] = _feasible(data, [(c, _rows(t, rows)) for c, t in stab], g[rows], inner, x)
-    band = _stacked_terms(EvalPoints.continuous(data.band, data.tau), g, np.zeros(4), inner)
+    stab = [(corner, _Affine.build(cons, g, corner, inner)) for corner in data.stab]
+    band = _Affine.build(EvalPoints.continuous(data.band, data.tau), g, np.zeros(4), inner)
     obj = _Objective(data, len(x))
+    feasible = np.empty((n_o, len(x)), dtype=bool)
     objective = np.empty((n_o, len(x)))
-    step = max(1, BLOCK // obj.per_row)
-    for o in range(0, n_o, step):
-        rows = slice(o, o + step)
-        objective[rows] = obj(_rows(band, rows), x)
+    chunk = max(1, CHUNK // max(len(omega), len(data.band)))
+    f_step = max(1, BLOCK // (len(x) * len(omega)))
+    o_step = max(1, BLOCK // obj.per_row)
+    for c0 in range(0, n_o, chunk):
+        c1 = min(n_o, c0 + chunk)
+        at_stab = [(corner, a.at(slice(c0, c1))) for corner, a in stab]
+        for o in range(c0, c1, f_step):
+            rows = slice(o - c0, min(c1, o + f_step) - c0)
+            feasible[o:o + f_step][:c1 - o] = _feasible(data, [(c, _rows(t, rows)) for c, t in at_stab],
+                                                        g[c0:c1][rows], inner, x)
+        at_band = band.at(slice(c0, c1))
+        for o in range(c0, c1, o_step):
+            rows = slice(o - c0, min(c1, o + o_step) - c0)
+            objective[o:o + o_step][:c1 - o] = obj(_rows(at_band, rows), x)
     return feasible, objective
 
 
