@@ -242,13 +242,13 @@ def _evaluate(data: DesignData, g: NDArray[np.float64], inner: list[str], x: NDA
         c1 = min(n_o, c0 + chunk)
         at_stab = [(corner, a.at(slice(c0, c1))) for corner, a in stab]
         for o in range(c0, c1, f_step):
-            rows = slice(o - c0, min(c1, o + f_step) - c0)
-            feasible[o:o + f_step][:c1 - o] = _feasible(data, [(c, _rows(t, rows)) for c, t in at_stab],
-                                                        g[c0:c1][rows], inner, x)
+            o1 = min(c1, o + f_step)
+            rows = slice(o - c0, o1 - c0)
+            feasible[o:o1] = _feasible(data, [(c, _rows(t, rows)) for c, t in at_stab], g[o:o1], inner, x)
         at_band = band.at(slice(c0, c1))
         for o in range(c0, c1, o_step):
-            rows = slice(o - c0, min(c1, o + o_step) - c0)
-            objective[o:o + o_step][:c1 - o] = obj(_rows(at_band, rows), x)
+            o1 = min(c1, o + o_step)
+            objective[o:o1] = obj(_rows(at_band, slice(o - c0, o1 - c0)), x)
     return feasible, objective
 
 
@@ -289,8 +289,7 @@ def _feasible(data: DesignData, stab: list[tuple[NDArray[np.float64], Terms]], g
 
 
 class _Objective:
-    """The objective of blocks of outer rows, with the work arrays of a block kept between
-    blocks.
+    """The objective of blocks of outer rows; the work arrays of a block are allocated once.
 
     ``z_t / z_e = z11 / z_e − p / ((z22 + z_e) z_e)`` in real and imaginary parts, band and
     environment flattened into one last axis (long inner loops): the ``head`` per master part,
@@ -301,7 +300,7 @@ class _Objective:
         self.data = data
         s = 1j * data.band[:, None]
         self.ze = data.env[None, :, 0] * s + data.env[None, :, 1] + data.env[None, :, 2] / s    # (n_band, n_env)
-        self.mass = 1j * data.band
+        self.mass = EvalPoints.continuous(data.band, data.tau).mass          # the arms' masses' weight, jω
         self.masters, m_of = np.unique(data.corners[:, :2], axis=0, return_inverse=True)
         self.slaves, s_of = np.unique(data.corners[:, 2:], axis=0, return_inverse=True)
         self.m_of, self.s_of = m_of.ravel(), s_of.ravel()
