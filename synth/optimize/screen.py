@@ -163,6 +163,10 @@ class _Affine:
     """Field -> the corner's part, (n_w0, n); ``basis`` -> (n_w0, n_inner, n)."""
     piece: dict[str, NDArray[np.complex128]]
     """Field -> the unit gains' entries, (n_gains, n_w0, n)."""
+    shared: tuple[int, ...]
+    """The gains whose unit entries are the same (and not zero) in every field."""
+    own: dict[str, tuple[int, ...]]
+    """Field -> the other gains whose unit entries there are not all zero."""
 
     @classmethod
     def build(cls, points: EvalPoints, g: NDArray[np.float64], corner: NDArray[np.float64],
@@ -187,19 +191,33 @@ class _Affine:
                     for f in _FIELDS:
                         piece[f].append(getattr(t, f))
         n = len(points.omega)
+        p = {f: np.array(v, dtype=complex).reshape(len(linear), len(w0s), n) for f, v in piece.items()}
+        shared = tuple(c for c in range(len(linear))
+                       if np.any(p["z11"][c] != 0) and all(np.array_equal(p["z11"][c], p[f][c]) for f in _FIELDS))
+        own = {f: tuple(c for c in range(len(linear)) if c not in shared and np.any(p[f][c] != 0)) for f in _FIELDS}
         return cls(which=which.ravel(), coef=g[:, linear].astype(complex),   # complex × complex: no casting
-                   base={f: np.array(v) for f, v in base.items()},
-                   piece={f: np.array(v, dtype=complex).reshape(len(linear), len(w0s), n) for f, v in piece.items()})
+                   base={f: np.array(v) for f, v in base.items()}, piece=p, shared=shared, own=own)
 
     def at(self, rows: slice) -> Terms:
         """The terms of the outer ``rows``, each field with a leading row axis (``basis``:
-        (n_rows, n_inner, n))."""
+        (n_rows, n_inner, n)).
+
+        A gain's unit entries that are zero in a field are skipped (exactly); those equal in
+        every field (``k`` and ``b_c`` through ``D ι K``) are weighted once and added to each.
+        """
         which, coef = self.which[rows], self.coef[rows]
-        out = {}
         tmp = np.empty((len(which), self.base["z11"].shape[1]), dtype=complex)
+        common: NDArray[np.complex128] | None = None
+        for c in self.shared:
+            np.take(self.piece["z11"][c], which, axis=0, out=tmp)
+            tmp *= coef[:, c, None]
+            common = tmp.copy() if common is None else common + tmp
+        out = {}
         for f in _FIELDS:
             z = np.take(self.base[f], which, axis=0)
-            for c in range(coef.shape[1]):
+            if common is not None:
+                z += common
+            for c in self.own[f]:
                 np.take(self.piece[f][c], which, axis=0, out=tmp)
                 tmp *= coef[:, c, None]
                 z += tmp
