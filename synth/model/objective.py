@@ -74,8 +74,8 @@ def metric_values(r: NDArray[np.complex128], metric: str, weights: NDArray[np.fl
     return metric_values_parts(r.real, r.imag, metric, weights)
 
 
-def metric_values_parts(re: NDArray[np.float64], im: NDArray[np.float64], metric: str,
-                        weights: NDArray[np.float64], scratch: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+def metric_values_parts(re: NDArray[np.float64], im: NDArray[np.float64], metric: str, weights: NDArray[np.float64],
+                        scratch: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
     """The metric of every leading index of the ratio ``re + j im`` (the one metric switch).
 
     ``|ln r|² = (ln |r|)² + (arg r)²`` is evaluated from ``ln(re² + im²) / 2`` and

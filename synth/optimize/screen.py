@@ -35,7 +35,7 @@ from synth.model.objective import metric_values_parts
 from synth.optimize.constraints import INNER, EvalPoints, Terms, noise_terms, terms
 from synth.optimize.data import DesignData, constraint_points
 
-__all__ = ["BLOCK", "COUNTS", "WORK", "Screen", "axes", "screen"]
+__all__ = ["BLOCK", "CHUNK", "COUNTS", "WORK", "Screen", "axes", "screen"]
 
 COUNTS = {"k": 24, "w0": 12, "b_c": 5, "m_m_ff": 4, "b_m_ff": 4, "m_s_ff": 20, "b_s_ff": 7}
 """Grid points per free gain (log-spaced for k and w0)."""
@@ -142,7 +142,8 @@ def _grid(ax: dict[str, NDArray[np.float64]], names: list[str]) -> NDArray[np.in
     """Every combination of grid indices along ``names`` (the last varying fastest), shape
     (n_combinations, len(names)); one empty combination when ``names`` is empty."""
     sizes = [len(ax[n]) for n in names]
-    return np.array(list(itertools.product(*[range(k) for k in sizes])), dtype=int).reshape(math.prod(sizes), len(names))
+    combos = list(itertools.product(*[range(k) for k in sizes]))
+    return np.array(combos, dtype=int).reshape(math.prod(sizes), len(names))
 
 
 @dataclass(frozen=True)
