@@ -351,9 +351,9 @@ class _Objective:
         z22 = mass * self.slaves[:, 0, None, None] + self.slaves[:, 1, None, None] + t.z22[None]    # (n_s, k, n_band)
         head = (z11[..., None] / ze).reshape(n_m, 1, k, 1, ze.size)
         tail = (1.0 / ((z22[..., None] + ze) * ze)).reshape(n_s, k, 1, ze.size)
-        p = np.repeat(t.z12[:, None, :] * _z21_at(t, x), n_env, axis=-1)                          # (k, n_x, L)
-        h_re, h_im, t_re, t_im, p_re, p_im = (np.ascontiguousarray(a) for a in
-                                              (head.real, head.imag, tail.real, tail.imag, p.real, p.imag))
+        p = t.z12[:, None, :] * _z21_at(t, x)                                                     # (k, n_x, n_band)
+        p_re, p_im = np.repeat(p.real, n_env, axis=-1), np.repeat(p.imag, n_env, axis=-1)         # (k, n_x, L)
+        h_re, h_im, t_re, t_im = (np.ascontiguousarray(a) for a in (head.real, head.imag, tail.real, tail.imag))
         shape = (n_s, k, self.n_x, ze.size)
         qr, qi, qt = (b[:math.prod(shape)].reshape(shape) for b in self.q)
         np.multiply(p_re, t_re, out=qr)                                                           # q = p · tail
