@@ -274,9 +274,11 @@ def _evaluate(data: DesignData, g: NDArray[np.float64], inner: list[str], x: NDA
 def _z21_at(t: Terms, x: NDArray[np.float64]) -> NDArray[np.complex128]:
     """``z21`` of stacked terms ``t`` at the inner-gain rows ``x`` (shape (n_x, n_inner)):
     shape (n_rows, n_x, n) (:meth:`Terms.z21_at` for every outer row)."""
-    z = np.repeat(t.z21[:, None, :], len(x), axis=1)
     xc = x.astype(complex)                   # complex × complex: no casting inside the broadcast
-    for c in range(x.shape[1]):
+    if x.shape[1] == 0:
+        return np.repeat(t.z21[:, None, :], len(x), axis=1)
+    z = t.z21[:, None, :] + xc[None, :, 0, None] * t.basis[:, None, 0, :]
+    for c in range(1, x.shape[1]):
         z += xc[None, :, c, None] * t.basis[:, None, c, :]
     return z
 
