@@ -13,7 +13,7 @@ error in dB), ``relative`` (mean ``|z_t/z_e - 1|²``, a trap as the objective: s
 ``worst_case`` (largest ``|ln(z_t/z_e)|`` over band and environments).
 
 These are numpy evaluations used for reporting, by the checkers of a result and by the
-optimizer's numpy screen (:func:`metric_values`, the one numpy metric switch); the cvxpy and
+optimizer's numpy screen (:func:`metric_values_parts`, the one numpy metric switch); the cvxpy and
 CasADi backends build their own symbolic versions.  Transparency as the match of
 ``z_t`` to ``z_e`` is the criterion of Mahvash & Okamura [1]_ (eq. 7).
 
@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 from synth.model.twoport import Gains, Plant, TwoPort, band_omega, environment_impedance
 from synth.spec.problem import Joint
 
-__all__ = ["METRICS", "ratio", "metric_values", "metric_value", "objective", "errors_db_deg"]
+__all__ = ["METRICS", "ratio", "metric_values", "metric_values_parts", "metric_value", "objective", "errors_db_deg"]
 
 METRICS = ("log", "magnitude_db", "relative", "worst_case")
 
@@ -57,7 +57,7 @@ def ratio(joint: Joint, gains: Gains, plant: Plant) -> NDArray[np.complex128]:
 
 
 def metric_values(r: NDArray[np.complex128], metric: str, weights: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The metric of every leading index of the ratio array ``r`` (the one metric switch).
+    """The metric of every leading index of the ratio array ``r`` (:func:`metric_values_parts`).
 
     Parameters
     ----------
@@ -70,21 +70,70 @@ def metric_values(r: NDArray[np.complex128], metric: str, weights: NDArray[np.fl
     Returns
     -------
     ndarray of float, shape ``r.shape[:-2]``
+    """
+    return metric_values_parts(r.real, r.imag, metric, weights)
+
+
+def metric_values_parts(re: NDArray[np.float64], im: NDArray[np.float64], metric: str, weights: NDArray[np.float64],
+                        scratch: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+    """The metric of every leading index of the ratio ``re + j im`` (the one metric switch).
+
+    ``|ln r|² = (ln |r|)² + (arg r)²`` is evaluated from ``ln(re² + im²) / 2`` and
+    ``arctan2(im, re)`` on real arrays: the same two parts numpy's complex logarithm computes,
+    several times faster on the optimizer screen's large arrays (agreeing to rounding).
+
+    Parameters
+    ----------
+    re, im : ndarray of float, shape (..., n_freq, n_env)
+        Real and imaginary parts of ``z_t / z_e`` over band and environments.
+    metric : {"log", "magnitude_db", "relative", "worst_case"}
+    weights : ndarray of float, shape (n_env,)
+        Environment weights, normalised to mean 1 here.
+    scratch : ndarray of float, optional
+        An array of the shape of ``re``.  When given, ``re``, ``im`` and ``scratch`` are the
+        evaluation's work space (their values are lost) and no array of their size is allocated.
+
+    Returns
+    -------
+    ndarray of float, shape ``re.shape[:-2]``
         The mean weighted error over band and environments (``worst_case``: the largest
         weighted ``|ln r|``).
     """
-    w = weights / weights.mean()
-    if metric == "worst_case":
-        return np.max(np.abs(np.log(r)) * w, axis=(-2, -1))
-    if metric == "log":
-        e = np.abs(np.log(r)) ** 2
-    elif metric == "magnitude_db":
-        e = (20.0 * np.log10(np.abs(r))) ** 2
-    elif metric == "relative":
-        e = np.abs(r - 1.0) ** 2
-    else:
+    if metric not in METRICS:
         raise ValueError(f"unknown metric {metric!r}")
-    return np.mean(e * w, axis=(-2, -1))
+    shape = re.shape
+    n_freq, n_env = shape[-2:]
+    n = n_freq * n_env
+    w = np.repeat((weights / weights.mean())[None, :], n_freq, axis=0).reshape(n)   # per (frequency, environment)
+    if scratch is None:
+        re, im, scratch = np.array(re, dtype=float), np.array(im, dtype=float), np.empty(shape)
+    re, im, scratch = (a.reshape(*shape[:-2], n) for a in (re, im, scratch))   # one long axis: fast reductions
+    if metric == "relative":
+        re -= 1.0                                # |r - 1|²
+        re *= re
+        im *= im
+        re += im
+        return (re @ w) / n
+    phase = np.arctan2(im, re, out=scratch) if metric in ("log", "worst_case") else None
+    re *= re                                     # |r|²
+    im *= im
+    re += im
+    if metric == "magnitude_db":
+        np.log10(re, out=re)
+        re *= 10.0                               # 20 log10 |r|
+        re *= re
+        return (re @ w) / n
+    assert phase is not None
+    np.log(re, out=re)                           # 2 ln |r|
+    re *= re
+    phase *= phase
+    if metric == "worst_case":
+        re *= 0.25
+        re += phase
+        np.sqrt(re, out=re)
+        re *= w
+        return np.max(re, axis=-1)
+    return (0.25 * (re @ w) + phase @ w) / n
 
 
 def metric_value(r: NDArray[np.complex128], metric: str, weights: NDArray[np.float64]) -> float:
