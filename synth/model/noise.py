@@ -42,6 +42,7 @@ in ``ξ = sqrt(θ/π)`` (nodes crowd toward ``θ ≈ w0 T`` where the estimators
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -78,6 +79,13 @@ def quadrature(n: int = 200) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     -------
     theta, weight : ndarray of float, shape (n,) each
     """
+    theta, weight = _quadrature(n)
+    return theta.copy(), weight.copy()
+
+
+@functools.lru_cache(maxsize=8)
+def _quadrature(n: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`quadrature`, computed once per ``n`` (the optimizer's screen asks for it per grid row)."""
     x, wt = np.polynomial.legendre.leggauss(n)
     xi = 0.5 * (x + 1.0)
     return math.pi * xi * xi, wt * xi
