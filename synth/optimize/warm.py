@@ -159,7 +159,8 @@ def warm_full(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant],
     pre = nlp.solve(data, free_values(data, vector_of(start)), padded(omega, size), warm=known, local=True) \
         if known is not None else None
     starts, first = lazy_starts(joint, data, nlp, box, starts, omega, size, first=pre)
-    solved, iterations, shared_rounds, omega = multistart(data, nlp, starts, omega, size, first=first)
+    solved, iterations, shared_rounds, omega = multistart(data, nlp, starts, omega, size, first=first,
+                                                          local=known is not None)
     info["warm"] = {"statuses": [r.return_status for r in solved], "iterations": iterations,
                     "shared_rounds": shared_rounds, "screen_objective": jsonable(predicted)}
     scored = sorted(((objective(joint, gains_of(r.gains), box), i, r) for i, r in enumerate(solved)
