@@ -6,9 +6,11 @@ For each joint, ``solve`` asks a method for gains (the paper's rules, or the opt
 with ``rate_hz``, the exact continuous one otherwise) on every corner of the robot box; only
 gains it certifies are reported as a design.  Every verdict here — check, solve's final check,
 baselines, the exact boundary, diagnosis — goes through that one dispatch.
-It then scores the design and two baselines at the same ``k`` and ``w0`` — the paper's rule and
-no feed-forward — and, unless told not to, runs the time-domain verification of
-:mod:`synth.sim.run`.
+It then scores the design against two baselines at the same ``k`` and ``w0`` — the paper's rule
+and no feed-forward — with the rule limits and margins (:mod:`synth.design_details`), says why
+when there is no design (:mod:`synth.diagnosis`) and, unless told not to, runs the time-domain
+verification of :mod:`synth.sim.run`.  ``baseline_designs``, ``paper_rules_design`` and
+``diagnose`` stay importable from here.
 """
 
 from __future__ import annotations
@@ -20,18 +22,18 @@ from pathlib import Path
 from typing import Any
 
 from synth.certify.delays import certify_joint, delayed
-from synth.certify.joint import certify_design, controller_of
-from synth.certify.margins import design_margins
+from synth.certify.joint import controller_of
 from synth.certify.verdict import Verdict
+from synth.design_details import baseline_designs, design_details, discrete_json, paper_rules_design
+from synth.diagnosis import diagnose
 from synth.errors import InputError
 from synth.optimize.status import Status
-from synth.model.twoport import Gains, Plant, joint_gains, least_damped, nominal_plant, plants
+from synth.model.twoport import Gains, Plant, joint_gains, nominal_plant, plants
 from synth.model.objective import objective
 from synth.spec.fields import format_value
 from synth.spec.load import require_free_for_solve, require_gains_for_check
-from synth.spec.problem import Joint, Problem, gain_bounds
-from synth.result import Baseline, DesignResult, JointResult
-from synth.certify.rules import delay_model_comparison, paper_rule, rule_bounds
+from synth.spec.problem import Joint, Problem
+from synth.result import JointResult, DesignResult
 
 __all__ = ["METHODS", "baseline_designs", "check_joint", "joint_witness", "at_corner", "simulate_witness", "verdict_summary",
            "check", "solve", "solve_joint", "paper_rules_design", "diagnose"]
@@ -257,7 +259,6 @@ def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = Tr
     """
     t0 = time.perf_counter()
     corner_plants = plants(joint)
-    ctl = joint.controller
     solver: dict[str, Any]
     if method == "paper-rules":
         gains = paper_rules_design(corner_plants, joint_gains(joint, start=True))
@@ -279,18 +280,13 @@ def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = Tr
         if status.has_solution:
             status = Status.NOT_VERIFIED
     ref = gains if gains is not None else joint_gains(joint, start=True)    # baselines share its k, w0, b_c
-    baselines, rules, comparison = (), {}, None
-    if details:
-        baselines = baseline_designs(joint, corner_plants, ref)
-        least = least_damped(corner_plants)    # the same numbers as the whole box, at 1/16 of the bisection cost
-        rules = rule_bounds(least, ref.k, ref.w0, ctl).__dict__
-        comparison = delay_model_comparison(least, ctl, ref.k, ref.w0, rules["exact"])
     verified = verdict is not None and verdict.absolutely_stable and gains is not None
     sim = None
     if verified and simulate:
         from synth.sim.experiments import verification_metrics
 
         sim = verification_metrics(problem, joint, gains)  # type: ignore[arg-type]
+    extra = design_details(joint, corner_plants, ref, verified) if details else None
     m_s = nominal_plant(joint).m_s
     return JointResult(
         name=joint.name, status=status,
@@ -299,152 +295,9 @@ def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = Tr
         metric=joint.objective.metric,  # type: ignore[union-attr]
         inertia_cancellation=(gains.m_s_ff / m_s if m_s > 0 else math.nan) if verified else math.nan,  # type: ignore[union-attr]
         verdict=verdict, plant=joint.robot.model_dump(include={"master", "slave"}),
-        baselines=baselines, rules=rules, solver=solver,
+        baselines=extra.baselines if extra else (), rules=extra.rules if extra else {}, solver=solver,
         timings_s={"solve": t_solve, "certify": t_check, "total": time.perf_counter() - t0},
         simulation=sim, reason=reason,
-        discrete=_discrete_json(gains if gains is not None else ref, joint), delay_model_comparison=comparison,
-        margins=design_margins(joint, gains) if verified and details else None)
-
-
-def paper_rules_design(corner_plants: list[Plant], ref: Gains) -> Gains:
-    """The paper's design at ``ref``'s k, w0 and b_c: ``m_s_ff`` from rule (14) for the least
-    damped corner of the box, the other feed-forward 0.
-
-    Parameters
-    ----------
-    corner_plants : list of Plant
-    ref : Gains
-
-    Returns
-    -------
-    Gains
-    """
-    worst = min(corner_plants, key=lambda p: p.b_m * p.b_s)
-    return Gains(k=ref.k, w0=ref.w0, m_s_ff=paper_rule(worst, ref.k, ref.w0), b_c=ref.b_c)
-
-
-
-def baseline_designs(joint: Joint, corner_plants: list[Plant], ref: Gains) -> tuple[Baseline, ...]:
-    """The two baselines a design is compared with, at its ``k``, ``w0`` and ``b_c``.
-
-    ``paper_rules`` (rule (14) at the least-damped corner) and ``no_feedforward``, each with its
-    objective over the box and its own verdict.
-
-    Parameters
-    ----------
-    joint : Joint
-    corner_plants : list of Plant
-        The corners of the robot box.
-    ref : Gains
-        The design whose ``k``, ``w0`` and ``b_c`` the baselines share.
-
-    Returns
-    -------
-    tuple of Baseline
-    """
-    designs = {"paper_rules": paper_rules_design(corner_plants, ref),
-               "no_feedforward": Gains(k=ref.k, w0=ref.w0, b_c=ref.b_c)}
-    return tuple(Baseline(name, g, objective(joint, g, corner_plants), certify_joint(joint, g, corner_plants)[0])
-                 for name, g in designs.items())
-
-
-def _discrete_json(gains: Gains, joint: Joint) -> dict[str, Any] | None:
-    """The ``discrete`` block of the controller a verdict is for (None when continuous)."""
-    try:
-        ctrl = controller_of(gains, joint.controller)
-    except ValueError:     # w0 at or above Nyquist: the verdict's message says so
-        return None
-    return None if ctrl is None else ctrl.to_json()
-
-
-def diagnose(joint: Joint) -> str | None:
-    """Why no design can exist, naming the binding condition, the numbers and what would relax it.
-
-    The least demanding design the bounds allow — lowest ``k``, no feed-forward, the most
-    helpful coupling damper — is certified (:func:`certify_design`); if even it fails, the
-    failure is structural.  For a sampled loop 3a reads ``b_m >= kT/2 + (damper and delay
-    loss)`` (docs/theory.md §2b); the advice gives the largest certified ``k``, the lowest
-    certified ``rate_hz`` and, when the whole-sample delay is the cause, says to reduce
-    ``delay_s``.  Returns None when that design is certified (the search itself fell short).
-
-    Parameters
-    ----------
-    joint : Joint
-
-    Returns
-    -------
-    str or None
-    """
-    c = joint.controller
-    bounds = gain_bounds(joint)
-    g = joint_gains(joint, start=True)
-    k_min = bounds["k"][0] if "k" in bounds else g.k
-    b_c = g.b_c
-    if "b_c" in bounds:
-        lo, hi = bounds["b_c"]
-        b_c = min(max(0.0, lo), hi) if c.rate_hz else hi   # sampled: b_c loses b_c·w0·T/2 at Nyquist
-    least = Gains(k=k_min, w0=g.w0, b_c=b_c)
-    box = plants(joint)
-    try:
-        v = certify_design(box, least, c)
-    except ValueError as exc:      # w0 at or above Nyquist
-        return f"controller.gains.w0: {exc}"
-    if v.absolutely_stable:
-        return None
-    if c.rate_hz is None:
-        return f"even the least demanding design (k = {k_min:g} N/m, no feed-forward) fails: {v.message}"
-    corner = Plant(**v.corner) if v.corner else box[0]
-    ok_k = _bisect_up(lambda k: certify_design(box, least.with_(k=k), c).absolutely_stable, 0.0, k_min)
-    ways = [f"lower controller.bounds.k below {ok_k:.0f} N/m" if ok_k > 0 else None,
-            _rate_advice(box, least, c)]
-    if c.delay_samples > 0 and certify_design(box, least, c.model_copy(update={"delay_s": 0.0})).absolutely_stable:
-        ways.insert(0, f"reduce delay_s (its {c.delay_samples} whole sample{'s' if c.delay_samples > 1 else ''} of "
-                       f"delay, {c.delay_s:g} s, cause the failure: without delay this design is certified)")
-    at = f" at {c.rate_hz:g} Hz" + (f" with {c.delay_samples} sample{'s' if c.delay_samples > 1 else ''} of delay"
-                                    if c.delay_samples else "")
-    cond = next((x for x in v.conditions if x.name == v.binding), None)
-    if v.binding in ("3a", "3b") and cond is not None:
-        arm, b = ("master", corner.b_m) if v.binding == "3a" else ("slave", corner.b_s)
-        half = k_min / (2.0 * c.rate_hz)
-        loss = b - cond.value                       # min Re Z = b - (T/2) max Re[K11 (1 + j/t)]
-        extra = loss - half if abs(loss - half) > 1e-9 * max(loss, half) else 0.0
-        need = (f"kT/2 + (damper and delay loss) = {half:.3g} + {extra:.3g} = {loss:.3g}" if extra
-                else f"kT/2 = {half:.3g}")
-        return (f"{v.binding} fails{at}: the sampled loop needs {arm} damping b >= {need} N·s/m at k = {k_min:g} N/m "
-                f"(it is {b:g}); " + _either([f"raise the {arm} damping", *ways]))
-    return (f"even the least demanding design (k = {k_min:g} N/m, no feed-forward) fails{at}: {v.message}; "
-            + _either(["raise the arm damping", *ways]))
-
-
-def _either(ways: list[str | None]) -> str:
-    """``a, b, or c`` of the given remedies (None skipped)."""
-    w = [x for x in ways if x]
-    return w[0] if len(w) == 1 else ", ".join(w[:-1]) + ", or " + w[-1]
-
-
-def _bisect_up(ok: Any, lo: float, hi: float, rel: float = 1e-4) -> float:
-    """Largest ``x`` in ``[lo, hi]`` with ``ok(x)`` (``lo`` when none; ``ok`` true below, false above)."""
-    if not ok(lo):
-        return lo
-    while hi - lo > rel * max(hi, 1e-12):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
-    return lo
-
-
-def _rate_advice(box: list[Plant], least: Gains, c: Any) -> str | None:
-    """``raise rate_hz to at least … Hz`` (the lowest certified rate up to 64× the stated one)."""
-    def ok(rate: float) -> bool:
-        return certify_design(box, least, c.model_copy(update={"rate_hz": rate})).absolutely_stable
-
-    r0 = float(c.rate_hz)
-    hi = r0
-    while not ok(hi):
-        hi *= 2.0
-        if hi > 64 * r0:
-            return "raise rate_hz"
-    lo = hi / 2.0 if hi > r0 else r0
-    while hi - lo > 1e-3 * hi:
-        mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if ok(mid) else (mid, hi)
-    return f"raise rate_hz to at least {math.ceil(hi):.0f} Hz"
+        discrete=discrete_json(gains if gains is not None else ref, joint),
+        delay_model_comparison=extra.delay_model_comparison if extra else None,
+        margins=extra.margins if extra else None)

@@ -43,7 +43,7 @@ STAGES: tuple[tuple[float, str, tuple[str, ...]], ...] = (
     (4, "optimize", ("synth.optimize",)),
     (4, "sim", ("synth.sim",)),
     (5.0, "result", ("synth.result",)),        # stage 5a: the record the pipeline builds
-    (5.5, "pipeline", ("synth.pipeline",)),    # stage 5b: may import result, not the reverse
+    (5.5, "pipeline", ("synth.pipeline", "synth.design_details", "synth.diagnosis")),  # 5b: may import result
     (6, "sensitivity", ("synth.sensitivity",)),  # re-solves through the pipeline
     (7, "sweep", ("synth.sweep",)),
     (8, "report", ("synth.report",)),

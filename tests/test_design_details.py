@@ -1,5 +1,6 @@
-"""solve_joint's rule limits and delay-model comparison at the least-damped corner give the
-numbers of the whole robot box (masses do not enter η; more damping only helps)."""
+"""design_details (synth.design_details): its rule limits and delay-model comparison, taken at the
+least-damped corner, give the numbers of the whole robot box (masses do not enter η; more damping
+only helps); its baselines share the design's k, w0 and b_c; margins only for certified gains."""
 
 from __future__ import annotations
 
@@ -7,7 +8,8 @@ from __future__ import annotations
 import pytest
 
 from synth.certify.rules import delay_model_comparison, rule_bounds
-from synth.model.twoport import Plant, least_damped, plants
+from synth.design_details import design_details
+from synth.model.twoport import Gains, Plant, least_damped, plants
 from synth.spec.load import load_problem
 from helpers import REPO
 
@@ -35,3 +37,17 @@ def test_a_corner_with_more_damping_does_not_give_the_box_numbers() -> None:
     full = rule_bounds(box, 500.0, 60.0, j.controller)
     other = rule_bounds([damped], 500.0, 60.0, j.controller)
     assert other.exact > full.exact * 1.01
+
+
+def test_design_details_are_the_box_numbers_and_margins_only_when_verified() -> None:
+    j = load_problem(REPO / "problems" / "davinci_psm.yaml").joints[0]
+    box = plants(j)
+    g = Gains(k=500.0, w0=60.0, m_s_ff=0.01)
+    d = design_details(j, box, g, verified=False)
+    assert d.rules == rule_bounds(box, g.k, g.w0, j.controller).__dict__
+    assert d.delay_model_comparison == delay_model_comparison(box, j.controller, g.k, g.w0, d.rules["exact"])
+    assert [b.name for b in d.baselines] == ["paper_rules", "no_feedforward"]
+    assert all((b.gains.k, b.gains.w0, b.gains.b_c) == (g.k, g.w0, g.b_c) for b in d.baselines)
+    assert d.baselines[1].gains.m_s_ff == 0.0 and d.baselines[0].gains.m_s_ff > 0.0
+    assert d.margins is None
+    assert design_details(j, box, g, verified=True).margins is not None
