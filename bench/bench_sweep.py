@@ -6,25 +6,36 @@ Baseline (same process, same points): :func:`synth.sweep.solve_point` called in 
 warm cache and no warm starts — cold solves with nothing around them.  Goals: ≥ 5 points/s per
 worker on the shipped sweep (problems/sweep_damping.yaml), and 2 workers ≥ 1.8× one on the
 12-point grid, wall clock from :func:`run_sweep`'s call to its return (pool start included).
+
+``python bench/bench_sweep.py --against REV`` also measures the synth of git revision ``REV``
+(``git archive`` into a temporary folder) in the same run, the two versions one after the other,
+each in its own process (``PYTHONPATH``, so its local workers import it too), and prints the
+ratios after/before.  The load average is printed with every figure: other work on the machine
+makes the wall-clock figures pessimistic, the 2-vs-1 ratio most of all.
 """
 
 from __future__ import annotations
 
+import argparse
+import json
 import os
+import subprocess
+import sys
 import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 SWEEP = ROOT / "problems" / "sweep_damping.yaml"
 
 
-def _in_process(sweep) -> float:
+def _in_process(sweep: Any) -> float:
     """Seconds to cold-solve every point of ``sweep`` here, one after another (after one warm-up)."""
     from synth.sweep.worker import solve_point
 
-    def task(p):
+    def task(p: Any) -> dict[str, Any]:
         return {"base": sweep.base_raw, "overrides": sweep.overrides(p), "method": sweep.spec.method,
                 "simulate": sweep.spec.simulate, "joints": list(sweep.joints)}
 
@@ -35,7 +46,7 @@ def _in_process(sweep) -> float:
     return time.perf_counter() - t
 
 
-def _run(sweep, workers: int) -> tuple[float, float, object]:
+def _run(sweep: Any, workers: int) -> tuple[float, float, Any]:
     """(wall seconds incl. start-up, warm share, outcome) of a sweep on ``workers`` local processes."""
     from synth.sweep.run import run_sweep
 
@@ -45,33 +56,96 @@ def _run(sweep, workers: int) -> tuple[float, float, object]:
         return time.perf_counter() - t, out.warm_share, out
 
 
-def main() -> None:
+def measure() -> dict[str, Any]:
+    """Every figure of this benchmark for the ``synth`` on ``sys.path``, as a dict.
+
+    Returns
+    -------
+    dict
+        ``points``, ``baseline_pps`` (in-process cold solves), ``one_pps``, ``one_warm_share``,
+        ``one_verified``, ``point_times``, ``grid_1_pps``, ``grid_2_pps``, ``ratio_2_vs_1``, the
+        warm shares of the grid runs, and the load averages around each part.
+    """
+    import synth
     from synth.spec.sweep import load_sweep
 
     sweep = load_sweep(SWEEP)
     n = len(sweep.points)
-    print(f"sweep {sweep.name}: {n} points, method {sweep.spec.method}; load average {os.getloadavg()[0]:.2f} "
-          f"on {os.cpu_count()} cores (other work on the machine makes wall-clock figures pessimistic)")
+    out: dict[str, Any] = {"synth": str(Path(synth.__file__).parent), "points": n, "load_start": os.getloadavg()[0]}
     base = _in_process(sweep)
-    print(f"in-process baseline (cold solves): {n / base:.2f} points/s ({base / n:.3f} s/point)")
-    wall, share, out = _run(sweep, 1)
-    df = out.frame
-    print(f"1 worker, shipped sweep: {n / wall:.2f} points/s incl. start-up (goal >= 5), warm share {share:.2f}, "
-          f"{int(df['status'].isin(['optimal', 'optimal_inaccurate']).sum())}/{len(df)} rows verified; "
-          f"ratio to the in-process baseline {n / wall / (n / base):.2f}x")
-    pt = out.point_times
-    if pt:
-        print(f"  per point on the worker: median {pt['median']:.3f} s, max {pt['max']:.3f} s; warm "
-              f"{pt.get('warm_median', float('nan')):.3f} s ({pt['warm_points']} points), cold "
-              f"{pt.get('cold_median', float('nan')):.3f} s ({pt['cold_points']} points)")
-
+    out["baseline_pps"] = n / base
+    wall, share, res = _run(sweep, 1)
+    df = res.frame
+    out |= {"one_pps": n / wall, "one_warm_share": share, "load_one": os.getloadavg()[0],
+            "one_verified": f"{int(df['status'].isin(['optimal', 'optimal_inaccurate']).sum())}/{len(df)}",
+            "point_times": res.point_times}
     grid = replace(sweep, points=sweep.points[:12])
     w1, s1, _ = _run(grid, 1)
     w2, s2, _ = _run(grid, 2)
-    print(f"12-point grid, start-up included: 1 worker {12 / w1:.2f} points/s, 2 workers {12 / w2:.2f} points/s "
-          f"= {w1 / w2:.2f}x (goal >= 1.8x); warm share {s1:.2f} / {s2:.2f}")
-    print(f"load average after: {os.getloadavg()[0]:.2f}")
+    out |= {"grid_1_pps": 12 / w1, "grid_2_pps": 12 / w2, "ratio_2_vs_1": w1 / w2, "grid_warm_share": [s1, s2],
+            "load_end": os.getloadavg()[0]}
+    return out
+
+
+def _print(label: str, m: dict[str, Any]) -> None:
+    pt = m.get("point_times") or {}
+    print(f"[{label}] synth from {m['synth']}; sweep {SWEEP.name}: {m['points']} points; load average "
+          f"{m['load_start']:.2f} / {m['load_one']:.2f} / {m['load_end']:.2f} (start / after 1 worker / end) "
+          f"on {os.cpu_count()} cores")
+    print(f"  in-process baseline (cold solves): {m['baseline_pps']:.2f} points/s")
+    print(f"  1 worker, shipped sweep: {m['one_pps']:.2f} points/s incl. start-up (goal >= 5), warm share "
+          f"{m['one_warm_share']:.2f}, {m['one_verified']} rows verified; ratio to the in-process baseline "
+          f"{m['one_pps'] / m['baseline_pps']:.2f}x")
+    if pt:
+        print(f"    per point on the worker: median {pt['median']:.3f} s, max {pt['max']:.3f} s; warm "
+              f"{pt.get('warm_median', float('nan')):.3f} s ({pt['warm_points']} points), cold "
+              f"{pt.get('cold_median', float('nan')):.3f} s ({pt['cold_points']} points)")
+    s1, s2 = m["grid_warm_share"]
+    print(f"  12-point grid, start-up included: 1 worker {m['grid_1_pps']:.2f} points/s, 2 workers "
+          f"{m['grid_2_pps']:.2f} points/s = {m['ratio_2_vs_1']:.2f}x (goal >= 1.8x); warm share {s1:.2f} / {s2:.2f}")
+
+
+def _child(code_root: Path) -> dict[str, Any]:
+    """:func:`measure` in a fresh process importing synth from ``code_root``."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(code_root), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)}
+    proc = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--measure"], cwd=ROOT, env=env,
+                          capture_output=True, text=True, check=True)
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def main(against: str | None = None) -> None:
+    """Print the figures of this checkout's synth; with ``against``, also those of git revision
+    ``against``, measured first in the same run, and the ratios after/before.
+
+    Parameters
+    ----------
+    against : str, optional
+        A git revision of this repository (e.g. ``HEAD~3``, a branch or a commit).
+    """
+    if against is None:
+        _print("this checkout", measure())
+        return
+    with tempfile.TemporaryDirectory() as tmp:
+        archive = subprocess.run(["git", "-C", str(ROOT), "archive", against, "synth"], capture_output=True, check=True)
+        subprocess.run(["tar", "-x", "-C", tmp], input=archive.stdout, check=True)
+        before = _child(Path(tmp))
+    import synth
+
+    after = _child(Path(synth.__file__).resolve().parents[1])
+    _print(f"before: {against}", before)
+    _print("after: this checkout", after)
+    print(f"after/before: 1 worker points/s {after['one_pps'] / before['one_pps']:.2f}x, in-process "
+          f"{after['baseline_pps'] / before['baseline_pps']:.2f}x, 12-point grid 2 workers "
+          f"{after['grid_2_pps'] / before['grid_2_pps']:.2f}x; 2-vs-1 ratio {before['ratio_2_vs_1']:.2f}x -> "
+          f"{after['ratio_2_vs_1']:.2f}x")
 
 
 if __name__ == "__main__":
-    main()
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--against", metavar="REV", help="also measure the synth of this git revision, in the same run")
+    ap.add_argument("--measure", action="store_true", help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.measure:
+        print(json.dumps(measure()))
+    else:
+        main(args.against)

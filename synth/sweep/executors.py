@@ -37,11 +37,6 @@ def _init_local_worker(driver_pid: int) -> None:
     worker_cache()
 
 
-def _ready() -> int:
-    """A no-op task: submitting it makes the pool start a worker process right away."""
-    return os.getpid()
-
-
 def _exit_with(pid: int) -> None:
     """Leave as soon as process ``pid`` has gone (a killed driver must not leave workers behind).
 
@@ -64,8 +59,18 @@ def _exit_with(pid: int) -> None:
     os._exit(0)
 
 
+ONE_THREAD = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+"""Thread-count variables set to 1 for local workers (unless already set): one process per core,
+not one process per core times a BLAS thread pool each."""
+
+
 class _Local:
-    """Long-lived local worker processes (forkserver with synth preloaded, else spawn)."""
+    """Long-lived local worker processes (forkserver with synth preloaded, else spawn).
+
+    The forkserver is started here without waiting for it: it imports synth (and CasADi for the
+    optimizer) while the driver prepares the run; the worker processes are forked from it as the
+    first points are submitted, each with one BLAS/OpenMP thread.
+    """
 
     def __init__(self, workers: int, method: str = "paper-rules") -> None:
         import multiprocessing as mp
@@ -76,17 +81,25 @@ class _Local:
         preload = ["synth.sweep", "synth.pipeline", "synth.optimize", "synth.model.controller", "scipy.signal"]
         if method == "optimize":
             preload += ["casadi", "synth.optimize.search", "synth.optimize.nlp", "synth.optimize.screen"]
+        saved = {k: os.environ.get(k) for k in ONE_THREAD}
+        os.environ.update({k: "1" for k, v in saved.items() if v is None})
         try:
-            ctx = mp.get_context("forkserver")
-            ctx.set_forkserver_preload(preload)  # only the first pool of a process starts the server
-        except ValueError:
-            ctx = mp.get_context("spawn")
-        self.slots, self.method = workers, method
-        self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_local_worker,
-                                        initargs=(os.getpid(),))
+            try:
+                ctx = mp.get_context("forkserver")
+                ctx.set_forkserver_preload(preload)  # only the first pool of a process starts the server
+                from multiprocessing import forkserver
+
+                forkserver.ensure_running()          # returns at once; the server preloads meanwhile
+            except ValueError:
+                ctx = mp.get_context("spawn")
+            self.slots, self.method = workers, method
+            self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_local_worker,
+                                            initargs=(os.getpid(),))
+        finally:
+            for k, v in saved.items():
+                if v is None:
+                    os.environ.pop(k, None)
         self.where = f"{workers} local worker process{'es' if workers != 1 else ''}"
-        for _ in range(workers):  # start every process now: their start-up overlaps the driver's own
-            self.pool.submit(_ready)
 
     def submit(self, task: dict[str, Any], key: str) -> Any:
         return self.pool.submit(solve_point, task)

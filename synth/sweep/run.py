@@ -129,6 +129,8 @@ def _run_locked(sweep: Sweep, store: Store, out: Path, workers: int | None, sche
         executor = _Dask(scheduler, scheduler_timeout)
     elif workers != 0 and todo:
         executor = _Local(max(1, min(workers or cores(), len(todo))), sweep.spec.method)
+    if executor is not None:
+        store.warm_up()   # the driver's own imports overlap the workers' start-up
     where = executor.where if executor is not None else ("this process" if todo else "nothing left to solve")
     if not resume:
         store.reset()
@@ -158,14 +160,22 @@ def _drive(sweep: Sweep, todo: list[Point], executor: Any, store: Store, run_id:
            callback: Callable[[int, int, int], None] | None, counter: list[int], near: Neighbours) -> None:
     """Submit points (a bounded window in flight) and save each batch of results as it arrives.
 
-    Each task carries the gains of the nearest finished point (``near``) as warm starts.
+    Each task carries the gains of the nearest finished point (``near``) as warm starts.  A warm
+    sweep keeps one point in flight per slot, so every task is sent with the freshest neighbours;
+    finished points are remembered and the freed slots refilled before the batch is written, so
+    a worker never waits for the driver's Parquet write.
 
     ``counter[0]`` is the number of points saved so far (valid after an interruption too).
     """
     total = len(sweep.points)
     done = failed = 0
-
+    warm = sweep.spec.method == "optimize"
     kinds = sweep.column_kinds()
+
+    def remember(pairs: list[tuple[Point, list[dict[str, Any]]]]) -> None:
+        if warm:
+            for point, res in pairs:
+                near.add(point, res)
 
     def save(pairs: list[tuple[Point, list[dict[str, Any]]]]) -> None:
         nonlocal done, failed
@@ -177,8 +187,6 @@ def _drive(sweep: Sweep, todo: list[Point], executor: Any, store: Store, run_id:
                 rows.append({"point": point.index, "point_key": point.key, **inputs, **r,
                              "run_id": run_id, "finished_at": stamp})
             failed += any(r["status"] not in ("optimal", "optimal_inaccurate") for r in res)
-            if warm:
-                near.add(point, res)
         store.append(rows)
         done += len(pairs)
         counter[0] = done
@@ -186,8 +194,6 @@ def _drive(sweep: Sweep, todo: list[Point], executor: Any, store: Store, run_id:
             store.compact(sweep)
         if callback is not None:
             callback(reused + done, total, failed)
-
-    warm = sweep.spec.method == "optimize"
 
     def task(point: Point) -> dict[str, Any]:
         return {"base": sweep.base_raw, "overrides": sweep.overrides(point), "method": sweep.spec.method,
@@ -198,18 +204,24 @@ def _drive(sweep: Sweep, todo: list[Point], executor: Any, store: Store, run_id:
         callback(reused, total, 0)
     if executor is None:
         for point in todo:
-            save([(point, solve_point(task(point)))])
+            pair = [(point, solve_point(task(point)))]
+            remember(pair)
+            save(pair)
         return
     queue = list(reversed(todo))
-    window = max(2 * executor.slots, 2)
+    window = executor.slots if warm else max(2 * executor.slots, 2)
     inflight: dict[Any, Point] = {}
     attempts: dict[str, int] = {}
+
+    def refill() -> None:
+        while queue and len(inflight) < window:
+            p = queue.pop()
+            key = f"synth-sweep-{sweep.name}-{p.key}-{run_id[:8]}-{attempts.get(p.key, 0)}"
+            inflight[executor.submit(task(p), key)] = p
+
     try:
         while queue or inflight:
-            while queue and len(inflight) < window:
-                p = queue.pop()
-                key = f"synth-sweep-{sweep.name}-{p.key}-{run_id[:8]}-{attempts.get(p.key, 0)}"
-                inflight[executor.submit(task(p), key)] = p
+            refill()
             finished = executor.wait(list(inflight), timeout=0.5)
             batch: list[tuple[Point, list[dict[str, Any]]]] = []
             for f in finished:
@@ -228,6 +240,8 @@ def _drive(sweep: Sweep, todo: list[Point], executor: Any, store: Store, run_id:
                 inflight.clear()
                 executor.restart()
             if batch:
+                remember(batch)
+                refill()      # the freed slots work while this batch is written
                 save(batch)
     except BaseException:
         executor.close(cancel=True)

@@ -150,6 +150,12 @@ class Store:
         return df[~stale].drop_duplicates(subset=["point_key", "joint"], keep="first").reset_index(drop=True)
 
     # -- writing
+    @staticmethod
+    def warm_up() -> None:
+        """Import the Parquet and table libraries now (while local workers start), not at the first write."""
+        import pandas  # noqa: F401
+        import pyarrow.parquet  # noqa: F401
+
     def append(self, rows: list[dict[str, Any]]) -> None:
         """One part file holding ``rows`` (all joints of each point together), atomically.
 

@@ -102,7 +102,9 @@ def solve_point(task: dict[str, Any]) -> list[dict[str, Any]]:
 
             kw["start"] = Gains(**starts[joint.name])
         try:
-            r = solve_joint(problem, joint, task["method"], task["simulate"], cache=cache, **kw)
+            # details=False: a row records the design, its verdict, objective and simulation, not the
+            # baselines, rule limits, delay-model comparison or margins of result.json (docs/problem-format.md)
+            r = solve_joint(problem, joint, task["method"], task["simulate"], cache=cache, details=False, **kw)
         except InputError as exc:
             rows.append(failed_row(joint.name, "input_error", str(exc), t1, who))
             continue

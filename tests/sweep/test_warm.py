@@ -52,8 +52,8 @@ def test_warm_starts_reach_the_solver_from_the_nearest_finished_point(tmp_path, 
     seen = []
     real = synth.pipeline.solve_joint
 
-    def solve_joint_with_start(problem, joint, method, simulate=True, cache=None, start: Gains | None = None):
-        r = real(problem, joint, "paper-rules", simulate, cache=cache)
+    def solve_joint_with_start(problem, joint, method, simulate=True, cache=None, start: Gains | None = None, **kw):
+        r = real(problem, joint, "paper-rules", simulate, cache=cache, **kw)
         seen.append(start)
         return type(r)(**{**r.__dict__, "solver": {**r.solver, "warm_start": start is not None}})
 
