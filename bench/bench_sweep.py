@@ -108,8 +108,11 @@ def _print(label: str, m: dict[str, Any]) -> None:
 def _child(code_root: Path) -> dict[str, Any]:
     """:func:`measure` in a fresh process importing synth from ``code_root``."""
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(code_root), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)}
-    proc = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--measure"], cwd=ROOT, env=env,
-                          capture_output=True, text=True, check=True)
+    with tempfile.TemporaryDirectory() as cwd:   # not ROOT: a forkserver puts its working folder first on sys.path
+        proc = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--measure"], cwd=cwd, env=env,
+                              capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise SystemExit(f"the measurement of the synth in {code_root} failed:\n{proc.stderr[-3000:]}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 

@@ -1,7 +1,8 @@
 """Executors of a sweep: local worker processes or a Dask cluster, behind one small interface.
 
-Both have ``slots`` (points that run at once), ``where`` (a phrase for the summary) and
-``submit(task, key)``, ``wait(futures, timeout)``, ``broken(exceptions)``, ``close(cancel)``;
+Both have ``slots`` (tasks that run at once), ``where`` (a phrase for the summary) and
+``submit(tasks, key)`` (a chunk of points: :func:`synth.sweep.worker.solve_points`),
+``wait(futures, timeout)``, ``broken(exceptions)``, ``close(cancel)``;
 :class:`_Local` also ``restart()`` after a worker died and broke its pool.  Signal handling lives
 here too: local workers ignore Ctrl-C (the driver handles it) and exit with the driver, and
 :class:`_terminate_as_interrupt` turns SIGTERM into :class:`KeyboardInterrupt` in the driver.
@@ -16,7 +17,7 @@ import time
 from typing import Any
 
 from synth.errors import InputError
-from synth.sweep.worker import solve_point, worker_cache
+from synth.sweep.worker import solve_points, worker_cache
 
 __all__ = ["SCHEDULER_TIMEOUT", "_Dask", "_Local", "_terminate_as_interrupt", "cores", "exceptions"]
 
@@ -101,8 +102,8 @@ class _Local:
                     os.environ.pop(k, None)
         self.where = f"{workers} local worker process{'es' if workers != 1 else ''}"
 
-    def submit(self, task: dict[str, Any], key: str) -> Any:
-        return self.pool.submit(solve_point, task)
+    def submit(self, tasks: list[dict[str, Any]], key: str) -> Any:
+        return self.pool.submit(solve_points, tasks)
 
     def wait(self, futures: list[Any], timeout: float) -> list[Any]:
         from concurrent.futures import FIRST_COMPLETED, wait
@@ -173,8 +174,8 @@ class _Dask:
         self.slots = max(threads, 1)
         self.where = f"Dask scheduler {address} ({len(self.client.nthreads())} workers, {threads} threads)"
 
-    def submit(self, task: dict[str, Any], key: str) -> Any:
-        return self.client.submit(solve_point, task, key=key, pure=False, retries=1)
+    def submit(self, tasks: list[dict[str, Any]], key: str) -> Any:
+        return self.client.submit(solve_points, tasks, key=key, pure=False, retries=1)
 
     def wait(self, futures: list[Any], timeout: float) -> list[Any]:
         from distributed import wait

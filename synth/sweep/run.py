@@ -1,8 +1,9 @@
 """Sweeps: many solves of one base problem, on local worker processes or a Dask cluster.
 
-:func:`run_sweep` solves every point of a :class:`~synth.spec.sweep.Sweep` (one full
-:func:`synth.pipeline.solve_joint` per point and joint, with its certificate) and streams one row
-per point and joint into ``DIR/<name>.parquet``:
+:func:`run_sweep` solves every point of a :class:`~synth.spec.sweep.Sweep` (one
+:func:`synth.pipeline.solve_joint` per point and joint, with its certificate, without the
+result.json details a row does not record: baselines, rule limits, delay-model comparison,
+margins) and streams one row per point and joint into ``DIR/<name>.parquet``:
 
 * the swept inputs as dotted columns (``robot.master.damping``), ``point``, ``point_key``, ``joint``;
 * the seven gains ``k, w0, m_m_ff, b_m_ff, m_s_ff, b_s_ff, b_c`` (SI, NaN without a design),
@@ -16,7 +17,8 @@ per point and joint into ``DIR/<name>.parquet``:
   first joint's row), ``time_s`` (the whole point's wall time on the worker, on each of its rows),
   ``worker`` (host:pid), ``run_id``, ``finished_at`` (UTC);
 * ``warm_start``: True when the row was answered by a warm start from the gains of the nearest
-  finished point (:mod:`.warm`; method ``optimize`` only, when the optimizer takes a start).
+  finished point (:mod:`.warm`; method ``optimize`` only, when the optimizer takes a start);
+* ``on_bound`` (free gains at a bound) and ``sim.*`` (the simulation's metrics, with ``simulate``).
 
 Execution (:mod:`.executors`, :mod:`.worker`) keeps long-lived workers — a :class:`concurrent.futures.ProcessPoolExecutor` (forkserver,
 synth preloaded) or the workers of a ``dask.distributed`` scheduler — each holding a per-thread
@@ -30,6 +32,7 @@ kill between any two steps loses nothing and duplicates nothing.
 
 from __future__ import annotations
 
+import math
 import time
 import uuid
 from datetime import datetime, timezone
@@ -45,9 +48,12 @@ from synth.sweep.store import Store
 from synth.sweep.warm import Neighbours
 from synth.sweep.worker import failed_row, solve_point
 
-__all__ = ["COMPACT_EVERY", "run_sweep"]
+__all__ = ["CHUNK_S", "COMPACT_EVERY", "MAX_CHUNK", "WRITE_EVERY_S", "run_sweep"]
 
 COMPACT_EVERY = 256  # part files before an intermediate compaction
+CHUNK_S = 0.2        # seconds of work per task when points are cheap (one point per task otherwise)
+MAX_CHUNK = 64       # points per task at most
+WRITE_EVERY_S = 0.25  # rows arriving sooner than this after the last write wait for the next one
 
 
 def run_sweep(sweep: Sweep | str | Path, out_dir: Path | str | None = None, workers: int | None = None,
@@ -158,12 +164,15 @@ def _run_locked(sweep: Sweep, store: Store, out: Path, workers: int | None, sche
 
 def _drive(sweep: Sweep, todo: list[Point], executor: Any, store: Store, run_id: str, reused: int,
            callback: Callable[[int, int, int], None] | None, counter: list[int], near: Neighbours) -> None:
-    """Submit points (a bounded window in flight) and save each batch of results as it arrives.
+    """Submit points (a bounded window in flight) and save the results as they arrive.
 
     Each task carries the gains of the nearest finished point (``near``) as warm starts.  A warm
-    sweep keeps one point in flight per slot, so every task is sent with the freshest neighbours;
-    finished points are remembered and the freed slots refilled before the batch is written, so
-    a worker never waits for the driver's Parquet write.
+    sweep keeps one task in flight per slot, so every task is sent with the freshest neighbours;
+    finished points are remembered and the freed slots refilled before their rows are written, so
+    a worker never waits for the driver's Parquet write.  Cheap points travel in chunks of about
+    :data:`CHUNK_S` seconds of work (measured on the points already solved), and rows arriving
+    within :data:`WRITE_EVERY_S` of the last write are written together with the next ones (at
+    the latest when the run ends or is interrupted).
 
     ``counter[0]`` is the number of points saved so far (valid after an interruption too).
     """
@@ -171,25 +180,31 @@ def _drive(sweep: Sweep, todo: list[Point], executor: Any, store: Store, run_id:
     done = failed = 0
     warm = sweep.spec.method == "optimize"
     kinds = sweep.column_kinds()
+    pending: list[tuple[Point, list[dict[str, Any]]]] = []   # received, not yet written
+    last_write = [-math.inf]
 
     def remember(pairs: list[tuple[Point, list[dict[str, Any]]]]) -> None:
         if warm:
             for point, res in pairs:
                 near.add(point, res)
 
-    def save(pairs: list[tuple[Point, list[dict[str, Any]]]]) -> None:
+    def flush() -> None:
         nonlocal done, failed
+        if not pending:
+            return
         rows = []
         stamp = datetime.now(timezone.utc)
-        for point, res in pairs:
+        for point, res in pending:
             inputs = {k: sweep.column_value(kinds[k], v) for k, v in point.inputs.items()}
             for r in res:
                 rows.append({"point": point.index, "point_key": point.key, **inputs, **r,
                              "run_id": run_id, "finished_at": stamp})
             failed += any(r["status"] not in ("optimal", "optimal_inaccurate") for r in res)
         store.append(rows)
-        done += len(pairs)
+        done += len(pending)
         counter[0] = done
+        pending.clear()
+        last_write[0] = time.perf_counter()
         if len(store.part_files()) >= COMPACT_EVERY:  # keep the folder small on long sweeps
             store.compact(sweep)
         if callback is not None:
@@ -204,20 +219,24 @@ def _drive(sweep: Sweep, todo: list[Point], executor: Any, store: Store, run_id:
         callback(reused, total, 0)
     if executor is None:
         for point in todo:
-            pair = [(point, solve_point(task(point)))]
-            remember(pair)
-            save(pair)
+            pending.append((point, solve_point(task(point))))
+            remember(pending[-1:])
+            flush()
         return
     queue = list(reversed(todo))
     window = executor.slots if warm else max(2 * executor.slots, 2)
-    inflight: dict[Any, Point] = {}
+    inflight: dict[Any, list[Point]] = {}
     attempts: dict[str, int] = {}
+    per_point = [math.nan]   # seconds of work per point on a worker (running mean of what came back)
 
     def refill() -> None:
         while queue and len(inflight) < window:
-            p = queue.pop()
-            key = f"synth-sweep-{sweep.name}-{p.key}-{run_id[:8]}-{attempts.get(p.key, 0)}"
-            inflight[executor.submit(task(p), key)] = p
+            t = per_point[0]
+            size = 1 if not t > 0 else max(1, min(MAX_CHUNK, int(CHUNK_S / t), len(queue) // max(window, 1) or 1))
+            chunk = [queue.pop() for _ in range(min(size, len(queue)))]
+            p = chunk[0]
+            key = f"synth-sweep-{sweep.name}-{p.key}-{len(chunk)}-{run_id[:8]}-{attempts.get(p.key, 0)}"
+            inflight[executor.submit([task(q) for q in chunk], key)] = chunk
 
     try:
         while queue or inflight:
@@ -225,25 +244,39 @@ def _drive(sweep: Sweep, todo: list[Point], executor: Any, store: Store, run_id:
             finished = executor.wait(list(inflight), timeout=0.5)
             batch: list[tuple[Point, list[dict[str, Any]]]] = []
             for f in finished:
-                p = inflight.pop(f)
+                chunk = inflight.pop(f)
                 try:
-                    batch.append((p, f.result()))
-                except Exception as exc:  # noqa: BLE001 - solve_point never raises: the worker died
-                    attempts[p.key] = attempts.get(p.key, 0) + 1
-                    if attempts[p.key] < 2:
-                        queue.append(p)
-                    else:
-                        msg = f"the worker died while solving this point ({type(exc).__name__}: {exc})"
-                        batch.append((p, [failed_row(j, "lost", msg, time.perf_counter(), "") for j in sweep.joints]))
+                    results = f.result()
+                except Exception as exc:  # noqa: BLE001 - solve_points never raises: the worker died
+                    for p in chunk:
+                        attempts[p.key] = attempts.get(p.key, 0) + 1
+                        if attempts[p.key] < 2:
+                            queue.append(p)
+                        else:
+                            msg = f"the worker died while solving this point ({type(exc).__name__}: {exc})"
+                            batch.append((p, [failed_row(j, "lost", msg, time.perf_counter(), "")
+                                              for j in sweep.joints]))
+                    continue
+                batch.extend(zip(chunk, results))
+                times = [res[0]["time_s"] for res in results if res and res[0].get("time_s", math.nan) > 0]
+                if times:
+                    mean = sum(times) / len(times)
+                    per_point[0] = mean if math.isnan(per_point[0]) else 0.5 * (per_point[0] + mean)
             if executor.broken(exceptions(finished)):
-                queue.extend(inflight.values())  # a broken pool: a fresh one solves what is left
+                queue.extend(p for chunk in inflight.values() for p in chunk)  # a fresh pool solves what is left
                 inflight.clear()
                 executor.restart()
             if batch:
                 remember(batch)
-                refill()      # the freed slots work while this batch is written
-                save(batch)
+                refill()      # the freed slots work while these rows are written
+                pending.extend(batch)
+            if pending and (not (queue or inflight) or time.perf_counter() - last_write[0] >= WRITE_EVERY_S):
+                flush()
     except BaseException:
-        executor.close(cancel=True)
+        try:
+            flush()           # what came back before an interrupt is saved
+        finally:
+            executor.close(cancel=True)
         raise
+    flush()
     executor.close()

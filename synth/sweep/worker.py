@@ -18,7 +18,7 @@ from synth.errors import InputError
 from synth.spec.bounds import gains_on_bound
 from synth.spec.problem import GAIN_NAMES, gain_bounds
 
-__all__ = ["RESULT_COLUMNS", "failed_row", "solve_point", "warm_start_supported", "worker_cache"]
+__all__ = ["RESULT_COLUMNS", "failed_row", "solve_point", "solve_points", "warm_start_supported", "worker_cache"]
 
 RESULT_COLUMNS: tuple[str, ...] = (*GAIN_NAMES, "objective", "inertia_cancellation", "absolutely_stable", "min_eta",
                                    "worst_frequency_rad_s", "certificate", "status", "error",
@@ -134,6 +134,25 @@ def solve_point(task: dict[str, Any]) -> list[dict[str, Any]]:
     for row in rows:  # the whole point's wall time on the worker, on each of its rows
         row["time_s"] = time.perf_counter() - t0
     return rows
+
+
+def solve_points(tasks: list[dict[str, Any]]) -> list[list[dict[str, Any]]]:
+    """Solve a chunk of points one after another (:func:`solve_point` each); never raises.
+
+    Cheap points travel in chunks so that the per-task cost of the executor (a round trip to
+    a local process or through a Dask scheduler) is paid once per chunk, not once per point.
+
+    Parameters
+    ----------
+    tasks : list of dict
+        Tasks of :func:`solve_point`.
+
+    Returns
+    -------
+    list of list of dict
+        The rows of each task, in order.
+    """
+    return [solve_point(t) for t in tasks]
 
 
 def failed_row(joint: str, status: str, message: str, t0: float, who: str) -> dict[str, Any]:

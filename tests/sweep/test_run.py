@@ -191,8 +191,10 @@ def test_cli_json_and_exit_codes(grid_sweep, tmp_path, capsys, monkeypatch):
 
 
 def _big_sweep(tmp_path: Path) -> Path:
-    return write_sweep(tmp_path, {"name": "big", "grid": {"robot.master.damping": [1.0 + 0.25 * i for i in range(6)],
-                                                          "robot.slave.damping": [1.2, 2.4, 3.6, 4.8]}}, "big.yaml")
+    # with the simulation (~0.3 s a point): paper-rules points alone (a few ms) finish before the kill
+    return write_sweep(tmp_path, {"name": "big", "simulate": True,
+                                  "grid": {"robot.master.damping": [1.0 + 0.25 * i for i in range(6)],
+                                           "robot.slave.damping": [1.2, 2.4, 3.6, 4.8]}}, "big.yaml")
 
 
 def _kill_when_parts(cmd: list[str], parts: Path, n: int, sig: int = signal.SIGKILL, group: bool = True,
@@ -330,7 +332,7 @@ def test_small_optimize_sweep(tmp_path):
 def test_dask_worker_killed_mid_sweep_loses_no_finished_point(tmp_path):
     import distributed
 
-    sweep_file = write_sweep(tmp_path, {"name": "big", "grid": {
+    sweep_file = write_sweep(tmp_path, {"name": "big", "simulate": True, "grid": {   # ~0.3 s a point, see _big_sweep
         "robot.master.damping": [1.0 + 0.1 * i for i in range(12)], "robot.slave.damping": [1.2, 2.4, 3.6, 4.8, 6.0]}},
         "big.yaml")
     out = tmp_path / "out"

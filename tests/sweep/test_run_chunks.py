@@ -1,0 +1,64 @@
+"""How the sweep driver (synth.sweep.run) packs points into tasks: cheap points in chunks, costly
+points one per task, every point once, and the rows those of one point at a time."""
+
+from __future__ import annotations
+
+from concurrent.futures import Future
+from typing import Any
+
+import pandas as pd
+import pytest
+
+import synth.sweep.run as run
+from synth.spec.sweep import load_sweep
+from synth.sweep.worker import solve_points
+
+from helpers import write_sweep
+
+
+class FakeExecutor:
+    """Synchronous stand-in for a pool of ``slots`` workers: solves each chunk on submit, records its size,
+    and optionally reports every point as taking ``seconds`` on the worker."""
+
+    def __init__(self, slots: int, seconds: float | None = None) -> None:
+        self.slots, self.seconds, self.chunks, self.where = slots, seconds, [], "fake"
+
+    def submit(self, tasks: list[dict[str, Any]], key: str) -> Future:
+        self.chunks.append(len(tasks))
+        results = solve_points(tasks)
+        if self.seconds is not None:
+            results = [[{**r, "time_s": self.seconds} for r in rows] for rows in results]
+        f: Future = Future()
+        f.set_result(results)
+        return f
+
+    def wait(self, futures: list[Future], timeout: float) -> list[Future]:
+        return futures
+
+    def broken(self, excs: list[BaseException]) -> bool:
+        return False
+
+    def close(self, cancel: bool = False) -> None:
+        pass
+
+
+COLS = ["point", "point_key", "joint", "k", "w0", "m_s_ff", "objective", "absolutely_stable", "status"]
+
+
+def _sweep(tmp_path):
+    return load_sweep(write_sweep(tmp_path, {"grid": {"robot.master.damping": [1.0 + 0.1 * i for i in range(10)],
+                                                      "robot.slave.damping": [1.2, 2.4, 3.6]}}))
+
+
+@pytest.mark.parametrize("seconds, chunked", [(None, True), (1.0, False)])
+def test_cheap_points_travel_in_chunks_costly_ones_alone(tmp_path, monkeypatch, seconds, chunked) -> None:
+    sw = _sweep(tmp_path)
+    ref = run.run_sweep(sw, tmp_path / "ref", workers=0).frame
+    fake = FakeExecutor(2, seconds)
+    monkeypatch.setattr(run, "_Local", lambda workers, method: fake)
+    df = run.run_sweep(sw, tmp_path / "fake", workers=2).frame
+    assert sum(fake.chunks) == 30 and fake.chunks[0] == 1        # every point once; the first alone (no cost known)
+    # paper-rules points cost milliseconds: later chunks hold several (at most a window's share of what is left)
+    assert (max(fake.chunks) > 1) is chunked
+    assert max(fake.chunks) <= run.MAX_CHUNK
+    pd.testing.assert_frame_equal(df[COLS], ref[COLS])
