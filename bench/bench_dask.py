@@ -5,7 +5,9 @@ The points are ``method: paper-rules``, ``simulate: false`` over a grid of the d
 masses of problems/davinci_psm.yaml (a full solve with its certificate each).  Baseline in the
 same process: the same points solved one after another here (:func:`synth.sweep.solve_point`,
 one warm cache).  Prints points/s of both, their ratio, the cluster's start-up, and the share of
-rows answered by a warm start (0 for paper-rules: warm starts are for the optimizer).
+rows answered by a warm start (0 for paper-rules: warm starts are for the optimizer); then the
+shipped optimizer sweep (problems/sweep_damping.yaml, 25 points) on the same cluster, with its
+throughput and warm share.
 """
 
 from __future__ import annotations
@@ -60,6 +62,11 @@ def main() -> None:
             t = time.perf_counter()
             out = run_sweep(sweep, Path(tmp) / "out", scheduler=cluster.scheduler_address)
             wall = time.perf_counter() - t
+            # the optimizer's warm starts on the same cluster: the shipped 25-point damping sweep
+            shipped = load_sweep(ROOT / "problems" / "sweep_damping.yaml")
+            t = time.perf_counter()
+            opt = run_sweep(shipped, Path(tmp) / "opt", scheduler=cluster.scheduler_address)
+            w_opt = time.perf_counter() - t
         df = out.frame
         ok = int(df["status"].isin(["optimal", "optimal_inaccurate"]).sum())
         print(f"cluster start-up (scheduler + 2 workers): {t_up:.2f} s")
@@ -67,6 +74,10 @@ def main() -> None:
               f"({out.points_per_s:.2f} points/s by the sweep's own clock); {ok}/{len(df)} rows verified; "
               f"mean time_s on the workers {df['time_s'].mean() * 1e3:.1f} ms")
         print(f"ratio Dask (2 workers) / in-process: {n / wall / (k / base):.2f}x; warm share {out.warm_share:.2f}")
+        pt = opt.point_times
+        print(f"Dask, 2 workers, optimizer ({shipped.name}, {len(shipped.points)} points, after the sweep above): "
+              f"{len(shipped.points) / w_opt:.2f} points/s, warm share {opt.warm_share:.2f}, median "
+              f"{pt.get('median', float('nan')):.3f} s per point on the workers")
         print(f"load average after: {os.getloadavg()[0]:.2f}")
 
 

@@ -78,7 +78,9 @@ def measure() -> dict[str, Any]:
     df = res.frame
     out |= {"one_pps": n / wall, "one_warm_share": share, "load_one": os.getloadavg()[0],
             "one_verified": f"{int(df['status'].isin(['optimal', 'optimal_inaccurate']).sum())}/{len(df)}",
-            "point_times": res.point_times}
+            "point_times": res.point_times,
+            # process CPU seconds per point on the worker: the figure least moved by other work on the machine
+            "cpu_per_point": float(df.groupby("point_key")["t_cpu_s"].max().median())}
     grid = replace(sweep, points=sweep.points[:12])
     w1, s1, _ = _run(grid, 1)
     w2, s2, _ = _run(grid, 2)
@@ -100,6 +102,9 @@ def _print(label: str, m: dict[str, Any]) -> None:
         print(f"    per point on the worker: median {pt['median']:.3f} s, max {pt['max']:.3f} s; warm "
               f"{pt.get('warm_median', float('nan')):.3f} s ({pt['warm_points']} points), cold "
               f"{pt.get('cold_median', float('nan')):.3f} s ({pt['cold_points']} points)")
+    if "cpu_per_point" in m:
+        print(f"    CPU per point on the worker: median {m['cpu_per_point']:.3f} s = {1 / m['cpu_per_point']:.2f} "
+              "points per CPU-second")
     s1, s2 = m["grid_warm_share"]
     print(f"  12-point grid, start-up included: 1 worker {m['grid_1_pps']:.2f} points/s, 2 workers "
           f"{m['grid_2_pps']:.2f} points/s = {m['ratio_2_vs_1']:.2f}x (goal >= 1.8x); warm share {s1:.2f} / {s2:.2f}")
@@ -116,39 +121,47 @@ def _child(code_root: Path) -> dict[str, Any]:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def main(against: str | None = None) -> None:
+def main(against: str | None = None, rounds: int = 1) -> None:
     """Print the figures of this checkout's synth; with ``against``, also those of git revision
-    ``against``, measured first in the same run, and the ratios after/before.
+    ``against``, the two measured one after the other in the same run (``rounds`` times, before
+    first), and the ratios after/before of each round.
 
     Parameters
     ----------
     against : str, optional
         A git revision of this repository (e.g. ``HEAD~3``, a branch or a commit).
+    rounds : int
+        Before/after pairs measured with ``against``.
     """
     if against is None:
         _print("this checkout", measure())
         return
+    import synth
+
+    here = Path(synth.__file__).resolve().parents[1]
     with tempfile.TemporaryDirectory() as tmp:
         archive = subprocess.run(["git", "-C", str(ROOT), "archive", against, "synth"], capture_output=True, check=True)
         subprocess.run(["tar", "-x", "-C", tmp], input=archive.stdout, check=True)
-        before = _child(Path(tmp))
-    import synth
-
-    after = _child(Path(synth.__file__).resolve().parents[1])
-    _print(f"before: {against}", before)
-    _print("after: this checkout", after)
-    print(f"after/before: 1 worker points/s {after['one_pps'] / before['one_pps']:.2f}x, in-process "
-          f"{after['baseline_pps'] / before['baseline_pps']:.2f}x, 12-point grid 2 workers "
-          f"{after['grid_2_pps'] / before['grid_2_pps']:.2f}x; 2-vs-1 ratio {before['ratio_2_vs_1']:.2f}x -> "
-          f"{after['ratio_2_vs_1']:.2f}x")
+        for i in range(rounds):
+            before = _child(Path(tmp))
+            after = _child(here)
+            _print(f"round {i + 1}, before: {against}", before)
+            _print(f"round {i + 1}, after: this checkout", after)
+            cpu = (f", CPU per point {before['cpu_per_point'] / after['cpu_per_point']:.2f}x fewer"
+                   if "cpu_per_point" in before and "cpu_per_point" in after else "")
+            print(f"round {i + 1}, after/before: 1 worker points/s {after['one_pps'] / before['one_pps']:.2f}x{cpu}, "
+                  f"in-process {after['baseline_pps'] / before['baseline_pps']:.2f}x, 12-point grid 2 workers "
+                  f"{after['grid_2_pps'] / before['grid_2_pps']:.2f}x; 2-vs-1 ratio {before['ratio_2_vs_1']:.2f}x -> "
+                  f"{after['ratio_2_vs_1']:.2f}x", flush=True)
 
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--against", metavar="REV", help="also measure the synth of this git revision, in the same run")
+    ap.add_argument("--rounds", type=int, default=1, help="before/after pairs with --against (default 1)")
     ap.add_argument("--measure", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.measure:
         print(json.dumps(measure()))
     else:
-        main(args.against)
+        main(args.against, args.rounds)

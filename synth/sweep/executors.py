@@ -19,23 +19,56 @@ from typing import Any
 from synth.errors import InputError
 from synth.sweep.worker import solve_points, worker_cache
 
-__all__ = ["SCHEDULER_TIMEOUT", "_Dask", "_Local", "_terminate_as_interrupt", "cores", "exceptions"]
+__all__ = ["ONE_THREAD", "SCHEDULER_TIMEOUT", "_Dask", "_Local", "_terminate_as_interrupt", "cores", "exceptions",
+           "preload_modules"]
 
 SCHEDULER_TIMEOUT = 30.0
 """Seconds to reach a Dask scheduler and to see its first worker (``--scheduler-timeout``)."""
 
 
-def _init_local_worker(driver_pid: int) -> None:
-    """ProcessPoolExecutor initializer: the driver handles Ctrl-C; exit with the driver; warm imports."""
+def _init_local_worker(driver_pid: int, modules: list[str]) -> None:
+    """ProcessPoolExecutor initializer: the driver handles Ctrl-C; exit with the driver; the
+    imports the points need (already done by a forkserver; what a spawned worker does first)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     threading.Thread(target=_exit_with, args=(driver_pid,), daemon=True, name="synth-sweep-watchdog").start()
-    import synth.pipeline  # noqa: F401
-
-    try:
-        import synth.optimize.search  # noqa: F401
-    except ImportError:
-        pass
+    _warm_imports(modules)
     worker_cache()
+
+
+def preload_modules(method: str, simulate: bool = False) -> list[str]:
+    """The modules a worker needs for a sweep's points, imported before its first point.
+
+    Parameters
+    ----------
+    method : str
+        The sweep's method: ``optimize`` adds CasADi and the optimizer.
+    simulate : bool
+        The sweep simulates each design: adds the simulator (numba).
+
+    Returns
+    -------
+    list of str
+    """
+    # the certificate's controller (scipy.signal, ~0.5 s), and for the optimizer CasADi and its
+    # modules (~1 s), the simulator's numba (~0.5 s)
+    mods = ["synth.sweep", "synth.pipeline", "synth.optimize", "synth.model.controller", "scipy.signal"]
+    if method == "optimize":
+        mods += ["casadi", "synth.optimize.search", "synth.optimize.nlp", "synth.optimize.screen"]
+    if simulate:
+        mods += ["synth.sim.experiments"]
+    return mods
+
+
+def _warm_imports(modules: list[str]) -> int:
+    """A task run first on every Dask worker: import ``modules`` while the driver prepares."""
+    import importlib
+
+    for m in modules:
+        try:
+            importlib.import_module(m)
+        except ImportError:
+            pass
+    return os.getpid()
 
 
 def _exit_with(pid: int) -> None:
@@ -73,15 +106,11 @@ class _Local:
     first points are submitted, each with one BLAS/OpenMP thread.
     """
 
-    def __init__(self, workers: int, method: str = "paper-rules") -> None:
+    def __init__(self, workers: int, method: str = "paper-rules", simulate: bool = False) -> None:
         import multiprocessing as mp
         from concurrent.futures import ProcessPoolExecutor
 
-        # imported once in the forkserver, inherited by every worker: the certificate's controller
-        # (scipy.signal, ~0.5 s), and for the optimizer CasADi and its modules (~1 s each worker)
-        preload = ["synth.sweep", "synth.pipeline", "synth.optimize", "synth.model.controller", "scipy.signal"]
-        if method == "optimize":
-            preload += ["casadi", "synth.optimize.search", "synth.optimize.nlp", "synth.optimize.screen"]
+        preload = preload_modules(method, simulate)   # imported once in the forkserver, inherited by every worker
         saved = {k: os.environ.get(k) for k in ONE_THREAD}
         os.environ.update({k: "1" for k, v in saved.items() if v is None})
         try:
@@ -93,9 +122,9 @@ class _Local:
                 forkserver.ensure_running()          # returns at once; the server preloads meanwhile
             except ValueError:
                 ctx = mp.get_context("spawn")
-            self.slots, self.method = workers, method
+            self.slots, self.method, self.simulate = workers, method, simulate
             self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_local_worker,
-                                            initargs=(os.getpid(),))
+                                            initargs=(os.getpid(), preload))
         finally:
             for k, v in saved.items():
                 if v is None:
@@ -112,7 +141,7 @@ class _Local:
 
     def restart(self) -> None:
         self.close(cancel=True)
-        self.__init__(self.slots, self.method)  # type: ignore[misc]
+        self.__init__(self.slots, self.method, self.simulate)  # type: ignore[misc]
 
     def broken(self, excs: list[BaseException]) -> bool:
         from concurrent.futures.process import BrokenProcessPool
@@ -137,7 +166,8 @@ class _Local:
 class _Dask:
     """An existing ``dask.distributed`` scheduler; each worker thread keeps its own cache."""
 
-    def __init__(self, address: str, timeout: float = SCHEDULER_TIMEOUT) -> None:
+    def __init__(self, address: str, timeout: float = SCHEDULER_TIMEOUT, method: str = "paper-rules",
+                 simulate: bool = False) -> None:
         if not (isinstance(timeout, (int, float)) and 0 < timeout < float("inf")):
             raise InputError(f"--scheduler-timeout: must be a number of seconds > 0, got {timeout!r}")
         try:
@@ -172,6 +202,11 @@ class _Dask:
                              "(start some with `dask worker ADDRESS`, or raise --scheduler-timeout)") from None
         threads = sum(self.client.nthreads().values())
         self.slots = max(threads, 1)
+        # every worker imports what the points need while the driver prepares (the futures are kept:
+        # Dask forgets a task whose future is released); the first points queue behind them
+        self._warm = [self.client.submit(_warm_imports, preload_modules(method, simulate), workers=[w],
+                                         allow_other_workers=False, pure=False, key=f"synth-sweep-imports-{w}")
+                      for w in self.client.nthreads()]
         self.where = f"Dask scheduler {address} ({len(self.client.nthreads())} workers, {threads} threads)"
 
     def submit(self, tasks: list[dict[str, Any]], key: str) -> Any:

@@ -132,9 +132,9 @@ def _run_locked(sweep: Sweep, store: Store, out: Path, workers: int | None, sche
                 near.add(by_key[key], rows.to_dict("records"))
     executor: Any = None  # connect before touching saved results: a bad --scheduler changes nothing
     if scheduler:
-        executor = _Dask(scheduler, scheduler_timeout)
+        executor = _Dask(scheduler, scheduler_timeout, sweep.spec.method, sweep.spec.simulate)
     elif workers != 0 and todo:
-        executor = _Local(max(1, min(workers or cores(), len(todo))), sweep.spec.method)
+        executor = _Local(max(1, min(workers or cores(), len(todo))), sweep.spec.method, sweep.spec.simulate)
     if executor is not None:
         store.warm_up()   # the driver's own imports overlap the workers' start-up
     where = executor.where if executor is not None else ("this process" if todo else "nothing left to solve")

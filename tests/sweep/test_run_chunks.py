@@ -55,7 +55,7 @@ def test_cheap_points_travel_in_chunks_costly_ones_alone(tmp_path, monkeypatch, 
     sw = _sweep(tmp_path)
     ref = run.run_sweep(sw, tmp_path / "ref", workers=0).frame
     fake = FakeExecutor(2, seconds)
-    monkeypatch.setattr(run, "_Local", lambda workers, method: fake)
+    monkeypatch.setattr(run, "_Local", lambda workers, method, simulate: fake)
     df = run.run_sweep(sw, tmp_path / "fake", workers=2).frame
     assert sum(fake.chunks) == 30 and fake.chunks[0] == 1        # every point once; the first alone (no cost known)
     # paper-rules points cost milliseconds: later chunks hold several (at most a window's share of what is left)
