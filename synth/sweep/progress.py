@@ -26,7 +26,8 @@ class ProgressBar:
 
         self.progress = Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
                                  TextColumn("{task.fields[rate]}"), TimeElapsedColumn(), TextColumn("{task.fields[eta]}"),
-                                 TextColumn("{task.fields[failed]}"), console=Console(stderr=True), transient=False)
+                                 TextColumn("{task.fields[failed]}"), console=Console(stderr=True), transient=False,
+                                 refresh_per_second=4)   # the driver shares the cores with the workers
         self.task = self.progress.add_task(name, total=total, completed=done, failed="", rate="– pt/s", eta="ETA –")
         self.base, self.t0 = done, time.perf_counter()
 

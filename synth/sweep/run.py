@@ -241,7 +241,8 @@ def _drive(sweep: Sweep, todo: list[Point], executor: Any, store: Store, run_id:
     try:
         while queue or inflight:
             refill()
-            finished = executor.wait(list(inflight), timeout=0.5)
+            due = WRITE_EVERY_S - (time.perf_counter() - last_write[0])   # rows waiting are written on time
+            finished = executor.wait(list(inflight), timeout=max(0.01, min(0.5, due)) if pending else 0.5)
             batch: list[tuple[Point, list[dict[str, Any]]]] = []
             for f in finished:
                 chunk = inflight.pop(f)
