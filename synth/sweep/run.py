@@ -233,7 +233,9 @@ def _drive(sweep: Sweep, todo: list[Point], executor: Any, store: Store, run_id:
         while queue and len(inflight) < window:
             t = per_point[0]
             size = 1 if not t > 0 else max(1, min(MAX_CHUNK, int(CHUNK_S / t), len(queue) // max(window, 1) or 1))
-            chunk = [queue.pop() for _ in range(min(size, len(queue)))]
+            chunk = [queue.pop()]
+            while len(chunk) < size and queue and not attempts.get(chunk[0].key) and not attempts.get(queue[-1].key):
+                chunk.append(queue.pop())      # a point retried after its worker died goes alone
             p = chunk[0]
             key = f"synth-sweep-{sweep.name}-{p.key}-{len(chunk)}-{run_id[:8]}-{attempts.get(p.key, 0)}"
             inflight[executor.submit([task(q) for q in chunk], key)] = chunk
