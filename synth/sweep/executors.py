@@ -49,9 +49,9 @@ def preload_modules(method: str, simulate: bool = False) -> list[str]:
     -------
     list of str
     """
-    # the certificate's controller (scipy.signal, ~0.5 s), and for the optimizer CasADi and its
-    # modules (~1 s), the simulator's numba (~0.5 s)
-    mods = ["synth.sweep", "synth.pipeline", "synth.optimize", "synth.model.controller", "scipy.signal"]
+    # the certificate and its controller (numpy/scipy.linalg), and for the optimizer CasADi and
+    # its modules (~1 s), the simulator's numba (~0.5 s); nothing a point runs imports scipy.signal
+    mods = ["synth.sweep", "synth.pipeline", "synth.optimize", "synth.model.controller", "synth.certify.joint"]
     if method == "optimize":
         mods += ["casadi", "synth.optimize.search", "synth.optimize.nlp", "synth.optimize.screen"]
     if simulate:
