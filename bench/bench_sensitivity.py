@@ -21,13 +21,13 @@ ROOT = Path(__file__).resolve().parents[1]
 OUT = Path(__file__).resolve().parent / "out" / "bench_sensitivity.txt"
 
 
-def main(argv: list[str]) -> int:
+def main(argv: list[str] | None = None) -> int:
     """Print the wall time of solve, margins and the analysis, of as many cold solves, and their ratio.
 
     Parameters
     ----------
-    argv : list of str
-        Optional problem file.
+    argv : list of str, optional
+        Optional problem file (``bench/run.py`` passes none).
     """
     from synth.certify.margins import design_margins
     from synth.pipeline import solve, solve_joint
