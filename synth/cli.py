@@ -295,7 +295,7 @@ def _write_set(out_dir: Path, data: dict[str, Any], reports: bool = True) -> Non
     reports : bool
         Also render report.{html,md,json}.
     """
-    from synth.files import write_json_atomic
+    from synth.files import signals_held, write_json_atomic
 
     out_dir.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=".tmp-", dir=out_dir))
@@ -303,9 +303,7 @@ def _write_set(out_dir: Path, data: dict[str, Any], reports: bool = True) -> Non
         write_json_atomic(tmp / "result.json", data)
         if reports:
             _write_reports(tmp / "result.json")
-        blocked = {signal.SIGINT, signal.SIGTERM}
-        old = signal.pthread_sigmask(signal.SIG_BLOCK, blocked)
-        try:
+        with signals_held():
             for name in REPORT_SET:
                 new, dest = tmp / name, out_dir / name
                 if new.is_dir():
@@ -317,8 +315,6 @@ def _write_set(out_dir: Path, data: dict[str, Any], reports: bool = True) -> Non
                 elif dest.exists():
                     dest.unlink()
             os.replace(tmp / "result.json", out_dir / "result.json")
-        finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, old)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 

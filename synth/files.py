@@ -23,9 +23,11 @@ import math
 import os
 import platform
 import re
+import signal
 import stat
 import sys
 import tempfile
+import threading
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -35,7 +37,7 @@ import yaml
 from synth.errors import InputError
 
 __all__ = ["MAX_INPUT_BYTES", "SOLVE_PACKAGES", "atomic_target", "jsonable", "load_yaml", "read_bytes_file", "read_text_file", "read_yaml", "sha256",
-           "versions", "write_bytes_atomic", "write_json_atomic", "yaml_text"]
+           "signals_held", "versions", "write_bytes_atomic", "write_json_atomic", "yaml_text"]
 
 SOLVE_PACKAGES: tuple[str, ...] = ("synth", "numpy", "scipy", "casadi", "cvxpy", "clarabel", "pydantic")
 """The packages whose versions ``result.json`` records."""
@@ -250,16 +252,51 @@ def atomic_target(path: Path, mode: int = 0o644) -> Iterator[Path]:
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    tmp = Path(name)
+    tmp: Path | None = None
     try:
+        # an interrupt while the temporary file is created but not yet named would leave it
+        # behind: SIGINT/SIGTERM wait until its name is known (then the clean-up removes it)
+        with signals_held():
+            fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+            os.close(fd)
+            tmp = Path(name)
         yield tmp
         os.chmod(tmp, mode)
         os.replace(tmp, path)
     except BaseException:
-        tmp.unlink(missing_ok=True)
+        if tmp is not None:
+            tmp.unlink(missing_ok=True)
         raise
+
+
+@contextlib.contextmanager
+def signals_held() -> Iterator[None]:
+    """SIGINT and SIGTERM held for the block: a sequence of renames that must land together, or
+    a file created and named, is not cut short; a signal that came meanwhile is raised again on
+    leaving it, to the handler that was in place.
+
+    The Python-level handlers are swapped for one that records the signal (masking the signal
+    in this thread would not do: the C-level handler runs in whichever thread the kernel picks,
+    and BLAS or numba threads do not mask it).  Outside the main thread, where handlers cannot
+    be set, the block runs as it is.
+
+    Yields
+    ------
+    None
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pending: list[int] = []
+    held = (signal.SIGINT, signal.SIGTERM)
+    old = {s: signal.signal(s, lambda signum, frame: pending.append(signum)) for s in held}
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+        for s in dict.fromkeys(pending):
+            signal.raise_signal(s)
 
 
 def write_bytes_atomic(path: Path, data: bytes) -> None:

@@ -17,11 +17,11 @@ from __future__ import annotations
 import contextlib
 import os
 import shutil
-import signal
 import tempfile
 from pathlib import Path
 from typing import Any, Iterator
 
+from synth.files import signals_held
 from synth.model.twoport import Gains
 from synth.sim.figures import experiment_figure, trace_figure
 from synth.sim.inputs import resolve_gains, resolve_scenario, scenario_names
@@ -108,13 +108,9 @@ def moved(entry: dict[str, Any], out_dir: Path) -> dict[str, Any]:
 
 def _move_set(tmp: Path, out_dir: Path) -> None:
     """Move every file of ``tmp`` into ``out_dir`` (os.replace each), SIGINT and SIGTERM held meanwhile."""
-    blocked = {signal.SIGINT, signal.SIGTERM}
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, blocked)
-    try:
+    with signals_held():
         for f in sorted(tmp.iterdir()):
             os.replace(f, out_dir / f.name)
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def _simulate_into(problem: Problem, gains: Any, scenario: str | None, out_dir: Path) -> list[dict[str, Any]]:
