@@ -43,6 +43,7 @@ keyed by the problem's structure (sweeps and reruns build once).  Nothing here p
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -56,20 +57,23 @@ from synth.certify.joint import certify_design
 from synth.model.objective import objective
 from synth.files import jsonable
 from synth.model.twoport import Gains, Plant, plants
-from synth.optimize.candidates import Candidate, binding_corner, candidate, gains_of, noise_ok
+from synth.optimize.candidates import Candidate, binding_corner, candidate, gains_of, noise_ok, vector_of
 from synth.optimize.data import EXTRA_SLOTS, DesignData, constraint_grid, design_data
 from synth.optimize.dense import dense_violations, explain_infeasible
 from synth.optimize.rounds import BEST_RTOL, compiled_nlp, exchange, multistart
 from synth.optimize.starts import lazy_starts
 from synth.optimize.warm import warm_full
 from synth.optimize.status import Status
-from synth.spec.problem import Controller, Joint
+from synth.spec.problem import GAIN_NAMES, Controller, Joint
 
 if TYPE_CHECKING:
-    from synth.optimize.nlp import NlpResult
+    from synth.optimize.nlp import NlpProblem, NlpResult
     from synth.optimize.screen import Screen
 
-__all__ = ["N_STARTS", "N_SCREEN", "Outcome", "Solved", "optimize_joint"]
+__all__ = ["N_STARTS", "N_SCREEN", "W0_USERS", "Outcome", "Solved", "optimize_joint"]
+
+W0_USERS = ("m_m_ff", "b_m_ff", "m_s_ff", "b_s_ff", "b_c")
+"""The gains that act through the estimators ``w0`` shapes: with all of them zero ``w0`` is inert."""
 
 N_STARTS = 2
 """Screen points certified as a fallback when no NLP solution is (and the starts when no
@@ -171,7 +175,7 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None, start: Gai
         timings["warm"] = time.perf_counter() - t
         if warm is not None:
             g, j, v = warm
-            return _finish(joint, data, box, ctrl, g, j, v, "nlp", omega, info, timings, t0)
+            return _finish(joint, data, box, ctrl, g, j, v, "nlp", omega, info, timings, t0, nlp)
 
     # 1. dense numpy screen: the starts, where the objective's ripple in k hides minima
     t = time.perf_counter()
@@ -231,14 +235,15 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None, start: Gai
         info["reason"] = explain_infeasible(data, status)
         return Outcome(None, status, math.nan, info)
     g, j, v, source = found
-    return _finish(joint, data, box, ctrl, g, j, v, source, omega, info, timings, t0)
+    return _finish(joint, data, box, ctrl, g, j, v, source, omega, info, timings, t0, nlp)
 
 
 def _finish(joint: Joint, data: DesignData, box: list[Plant], ctrl: Controller, g: Gains, j: float, v: Verdict,
             source: str, omega: NDArray[np.float64], info: dict[str, Any], timings: dict[str, float],
-            t0: float) -> Outcome:
+            t0: float, nlp: NlpProblem) -> Outcome:
     """The :class:`Outcome` of a certified design: status, certificate, binding corner, noise, margin."""
     t = time.perf_counter()
+    g, j, v = _inert_w0_stated(joint, data, box, ctrl, g, j, v, info, nlp)
     status = Status.OPTIMAL if source == "nlp" else Status.OPTIMAL_INACCURATE
     info["source"] = source
     info["status"] = status.value
@@ -257,6 +262,33 @@ def _finish(joint: Joint, data: DesignData, box: list[Plant], ctrl: Controller, 
     timings["total"] = time.perf_counter() - t0
     info["timings_s"] = timings
     return Outcome(g, status, float(j), info)
+
+
+def _inert_w0_stated(joint: Joint, data: DesignData, box: list[Plant], ctrl: Controller, g: Gains, j: float,
+                     v: Verdict, info: dict[str, Any], nlp: NlpProblem) -> tuple[Gains, float, Verdict]:
+    """``g`` with a free ``w0`` at its stated value when nothing uses it.
+
+    ``w0`` only shapes the estimates that the feed-forward gains and ``b_c`` multiply; with all
+    of them zero the force laws, the certificate and the objective do not depend on it, and the
+    search leaves it wherever IPOPT's regularisation drifted (near a bound on
+    problems/davinci_psm.yaml).  The design keeps the problem's stated ``w0`` instead, once the
+    checker certifies it and the objective is unchanged (``info["inert"] = ["w0"]``).
+    """
+    if "w0" not in data.free or any(getattr(g, n) != 0.0 for n in W0_USERS):
+        return g, j, v
+    stated = float(data.fixed[GAIN_NAMES.index("w0")])
+    if stated == g.w0:
+        return g, j, v
+    g2 = g.with_(w0=stated)
+    j2 = objective(joint, g2, box)
+    v2 = certify_design(box, g2, ctrl)
+    if not (v2.absolutely_stable and noise_ok(data, g2) and j2 <= j * (1 + 1e-12) + 1e-15):
+        return g, j, v
+    known = nlp.recall(vector_of(g))
+    if known is not None:   # the warm re-solves from this design start from the same IPOPT point
+        nlp.remember(dataclasses.replace(known, gains=vector_of(g2)))
+    info["inert"] = ["w0"]
+    return g2, j2, v2
 
 
 # --------------------------------------------------------------------------------------------
