@@ -21,6 +21,17 @@ from synth.model.controller import DiscreteController, DiscreteFilter
 from synth.spec.load import load_problem
 
 
+SMALL_CONTINUOUS: dict[str, Any] = {
+    "name": "small_continuous",
+    "robot": {"master": {"mass": 0.2, "damping": 5.0}, "slave": {"mass": 0.7, "damping": 25.0}},
+    "controller": {"gains": {"k": 1000.0, "w0": 75.0}, "free": ["k", "w0", "m_s_ff"],
+                   "bounds": {"k": [200, 3000], "w0": [12.566, 314.16], "m_s_ff": [0.0, 1.0]}},
+    "environments": [{"stiffness": 300.0, "damping": 2.0}, {"stiffness": 1000.0, "damping": 2.0}],
+    "objective": {"band_hz": [0.1, 5.0], "points": 20},
+}
+"""A small continuous problem (3 free gains, 2 environments) the optimizer and the brute force both solve."""
+
+
 def _repo() -> Path:
     """The repository root: the nearest folder above this file that holds ``pyproject.toml``."""
     here = Path(__file__).resolve().parent

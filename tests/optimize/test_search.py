@@ -22,6 +22,7 @@ from synth.optimize.data import design_data
 from synth.optimize.search import optimize_joint
 from synth.optimize.status import Status
 from synth.spec.load import load_problem
+from helpers import SMALL_CONTINUOUS
 
 from helpers import REPO, problem_joints
 from oracle import sampled_reference
@@ -87,15 +88,6 @@ def test_every_free_gain_stays_in_its_bounds() -> None:
 # --------------------------------------------------------------------------------------------
 # near-global: brute force on small problems
 
-
-SMALL_CONTINUOUS = {
-    "name": "small_continuous",
-    "robot": {"master": {"mass": 0.2, "damping": 5.0}, "slave": {"mass": 0.7, "damping": 25.0}},
-    "controller": {"gains": {"k": 1000.0, "w0": 75.0}, "free": ["k", "w0", "m_s_ff"],
-                   "bounds": {"k": [200, 3000], "w0": [12.566, 314.16], "m_s_ff": [0.0, 1.0]}},
-    "environments": [{"stiffness": 300.0, "damping": 2.0}, {"stiffness": 1000.0, "damping": 2.0}],
-    "objective": {"band_hz": [0.1, 5.0], "points": 20},
-}
 
 SMALL_DELAYED = {
     "name": "small_delayed",
