@@ -89,12 +89,10 @@ def warm_quick(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant]
     if g is None or v is None:
         return warm_full(*fuller)
     j = objective(joint, g, box)
-    j_start = objective(joint, start, box)
-    if j_start < j and in_bounds(data, start) and noise_ok(data, start):
-        v_start = certify_design(box, start, ctrl)
-        if v_start.absolutely_stable and (data.margin == 0 or dense_violations(data, start, omega)[1] >= -1e-9):
-            g, j, v = start, j_start, v_start
-            quick["kept_start"] = True
+    kept = _start_if_better(joint, data, box, ctrl, start, j, omega)
+    if kept is not None:
+        g, j, v = kept
+        quick["kept_start"] = True
     quick["objective"] = jsonable(j)
     info["warm_start"] = True
     info["starts"], info["starts_reaching_best"], info["exchange_rounds"] = 1, 1, rounds
@@ -177,13 +175,10 @@ def warm_full(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant],
     if found is None:
         return None
     g, j, v = found
-    j_start = objective(joint, start, box)
-    if j_start < j:   # the start itself, when certified here (the exchange's interior offset costs a little)
-        v_start = certify_design(box, start, ctrl)
-        margin_ok = data.margin == 0 or dense_violations(data, start, omega)[1] >= -1e-9
-        if v_start.absolutely_stable and noise_ok(data, start) and margin_ok and in_bounds(data, start):
-            g, j, v = start, j_start, v_start
-            info["warm"]["kept_start"] = True
+    kept = _start_if_better(joint, data, box, ctrl, start, j, omega)
+    if kept is not None:
+        g, j, v = kept
+        info["warm"]["kept_start"] = True
     info["warm"]["objective"] = jsonable(j)
     if not j <= predicted * (1 + BEST_RTOL):
         return None
@@ -195,3 +190,17 @@ def warm_full(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant],
                    "iterations": iterations, "shared_rounds": shared_rounds,
                    "objectives": [jsonable(x[0]) for x in scored]}
     return g, j, v
+
+
+def _start_if_better(joint: Joint, data: DesignData, box: list[Plant], ctrl: Controller, start: Gains, j: float,
+                     omega: NDArray[np.float64]) -> tuple[Gains, float, Verdict] | None:
+    """``start`` itself with its objective and verdict, when it beats ``j`` and is a design here:
+    within the bounds, under the noise limit, certified and (with a margin) inside it on the dense
+    grid.  The exchange's deeper interior offsets cost a warm answer a little; an unchanged
+    neighbour's design keeps it."""
+    j_start = objective(joint, start, box)
+    if not (j_start < j and in_bounds(data, start) and noise_ok(data, start)):
+        return None
+    v_start = certify_design(box, start, ctrl)
+    margin_ok = data.margin == 0 or dense_violations(data, start, omega)[1] >= -1e-9
+    return (start, j_start, v_start) if v_start.absolutely_stable and margin_ok else None
