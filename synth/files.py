@@ -278,17 +278,18 @@ def signals_held() -> Iterator[None]:
     The Python-level handlers are swapped for one that records the signal (masking the signal
     in this thread would not do: the C-level handler runs in whichever thread the kernel picks,
     and BLAS or numba threads do not mask it).  Outside the main thread, where handlers cannot
-    be set, the block runs as it is.
+    be set, or with a handler installed outside Python (it could not be put back), the block
+    runs as it is.
 
     Yields
     ------
     None
     """
-    if threading.current_thread() is not threading.main_thread():
-        yield
+    held = (signal.SIGINT, signal.SIGTERM)
+    if threading.current_thread() is not threading.main_thread() or any(signal.getsignal(s) is None for s in held):
+        yield          # no handlers to swap here (or one set outside Python, that could not be put back)
         return
     pending: list[int] = []
-    held = (signal.SIGINT, signal.SIGTERM)
     old = {s: signal.signal(s, lambda signum, frame: pending.append(signum)) for s in held}
     try:
         yield
