@@ -123,7 +123,7 @@ def _witness_lines(ds: list[tuple[DiscreteController, float, float, float, float
     ]
 
 
-def main() -> str:
+def main() -> None:
     import os
     import warnings
 
@@ -170,10 +170,10 @@ def main() -> str:
     ]
     lines += ["", *_witness_lines(full)]
     text = "\n".join(lines) + "\n"
+    print(text, end="")                 # bench/run.py saves what is printed, to the same file
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(text)
-    return text
 
 
 if __name__ == "__main__":
-    print(main(), end="")
+    main()
