@@ -49,7 +49,7 @@ from synth.optimize.status import Status
 from synth.spec.problem import GAIN_NAMES
 from synth.optimize.constraints import noise_nodes
 from synth.optimize.data import SAFETY, DesignData, normaliser
-from synth.optimize.nlp_hessian import hess_lag
+from synth.optimize.nlp_hessian import epigraph, hess_lag, jac_g
 
 __all__ = ["LBFGS_ITER", "LOCAL_OPTIONS", "REMEMBERED", "WARM_OPTIONS", "EXPAND_CORNERS", "map_status", "NlpResult", "NlpProblem"]
 
@@ -216,18 +216,7 @@ class NlpProblem:
         off = sum(sizes[k] for k in self._order[: self._order.index("corners")])
         corners_m = ca.reshape(pm[off: off + 4 * nc], 4, nc)
         totals, werrs = f_corner.map(nc)(ym, pm, corners_m)          # (1, nc), (ne·nb, nc)
-        epi_cons: list[Any] = []
-        if worst_metric:
-            epi_cons.append(ca.vec(ca.repmat(ca.transpose(eps[:nc]) ** 2, ne * nb, 1) - werrs))
-            per_corner = eps[:nc]
-        else:
-            per_corner = ca.transpose(totals)
-        if nc > 1 and data.robust == "worst":
-            t_all = eps[n_epi_vars - 1]
-            epi_cons.append(t_all - per_corner)
-            goal = t_all
-        else:
-            goal = ca.sum1(per_corner) / nc
+        epi_cons, goal = epigraph(ca, data, totals, werrs, eps)
         gvec = ca.vertcat(f_rest(ym, pm), *epi_cons)
         self._n = {"stab": n_stab, "noise": n_noise, "epi": int(gvec.numel()) - n_stab - n_noise}
         xvar = ca.vertcat(ym, eps)
@@ -236,9 +225,12 @@ class NlpProblem:
                 "acceptable_iter": 5, "mu_init": 1e-4, **(ipopt or {})}
         problem = {"x": xvar, "p": pm, "f": goal, "g": gvec}
         opts: dict[str, Any] = {"print_time": False, "ipopt": base}
+        local_opts: dict[str, Any] = {"print_time": False, "expand": nc <= EXPAND_CORNERS}
         if nc > EXPAND_CORNERS:
-            opts["hess_lag"] = hess_lag(ca, data, (y, par, cc), (total, werr), f_rest, xvar, pm, corners_m,
+            sym = (y, par, cc)
+            opts["hess_lag"] = hess_lag(ca, data, sym, (total, werr), f_rest, xvar, pm, corners_m,
                                         n_stab + n_noise, int(gvec.numel()))
+            local_opts["jac_g"] = opts["jac_g"] = jac_g(ca, data, sym, (total, werr), f_rest, xvar, pm, corners_m)
         else:   # few corners: the expanded (SX) form evaluates fastest and builds as fast
             opts["expand"] = True
         self.solver = ca.nlpsol("synth_design", "ipopt", problem, opts)
@@ -249,7 +241,7 @@ class NlpProblem:
         self._points: dict[tuple[float, ...], NlpResult] = {}
         self._build_local = lambda duals: ca.nlpsol(
             "synth_design_local", "ipopt", problem,
-            {"print_time": False, "expand": nc <= EXPAND_CORNERS, "ipopt": {**lbfgs, **(WARM_OPTIONS if duals else {})}})
+            {**local_opts, "ipopt": {**lbfgs, **(WARM_OPTIONS if duals else {})}})
         if self.n_eps:
             worst_c, mean_c = f_start.map(nc)(ym, pm, corners_m)
             self.corner_fn = ca.Function("corner_values", [ym, pm],
