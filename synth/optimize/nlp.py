@@ -223,7 +223,7 @@ class NlpProblem:
         self.n_free, self.n_eps = nf, int(eps.numel())
         base = {"print_level": 0, "sb": "yes", "max_iter": 300, "tol": 1e-9, "acceptable_tol": 1e-6,
                 "acceptable_iter": 5, "mu_init": 1e-4, **(ipopt or {})}
-        problem = {"x": xvar, "p": pm, "f": goal, "g": gvec}
+        problem = self.problem = {"x": xvar, "p": pm, "f": goal, "g": gvec}   # (tests check the derivatives on it)
         opts: dict[str, Any] = {"print_time": False, "ipopt": base}
         local_opts: dict[str, Any] = {"print_time": False, "expand": nc <= EXPAND_CORNERS}
         if nc > EXPAND_CORNERS:
