@@ -394,7 +394,8 @@ class NlpProblem:
             raise KeyboardInterrupt
         gains = data.gains_vector(data.from_unit(x[: self.n_free]))
         return NlpResult(map_status(ret), ret, gains, f, iters, time.perf_counter() - t0, x,
-                         np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
+                         np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel(),
+                         np.asarray(omega, dtype=float), par)
 
     def remember(self, result: NlpResult) -> None:
         """Keep ``result`` (a solve whose gains were certified) as the IPOPT point of its gains,

@@ -72,6 +72,13 @@ class NlpResult:
         IPOPT's objective value (the metric, aggregated over corners).
     iterations : int
     seconds : float
+    primal, lam_x, lam_g : ndarray, optional
+        IPOPT's primal point (free gains in the unit box, then epigraph variables) and its
+        multipliers, for a warm restart.
+    omega : ndarray, optional
+        The constraint slots (rad/s, padded) the solve ran with: the rows ``lam_g`` belongs to.
+    parameters : ndarray, optional
+        The solver's parameter vector (plant, environments, band, slots, …): which problem it solved.
     """
 
     status: Status
@@ -83,3 +90,5 @@ class NlpResult:
     primal: NDArray[np.float64] | None = None
     lam_x: NDArray[np.float64] | None = None
     lam_g: NDArray[np.float64] | None = None
+    omega: NDArray[np.float64] | None = None
+    parameters: NDArray[np.float64] | None = None

@@ -30,8 +30,9 @@ from synth.spec.problem import Controller, Joint
 
 if TYPE_CHECKING:
     from synth.optimize.nlp import NlpProblem
+    from synth.optimize.nlp_result import NlpResult
 
-__all__ = ["WARM_SCREEN", "warm_full", "warm_quick"]
+__all__ = ["WARM_SCREEN", "known_sample", "warm_full", "warm_quick"]
 
 WARM_SCREEN = 5.0e5
 """Work budget of the coarse screen that vets a warm start (see :data:`synth.optimize.screen.WORK`)."""
@@ -73,6 +74,7 @@ def warm_quick(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant]
     """
     nf, omega0 = len(data.free), omega
     known = nlp.recall(vector_of(start))      # the start's own IPOPT point, when this process solved it
+    omega = known_sample(nlp, data, known, omega, size)
     first = nlp.solve(data, free_values(data, vector_of(start)), padded(omega, size), warm=known, local=True)
     solved, iterations, shared_rounds, omega = multistart(
         data, nlp, [candidate(data, (-1,) * nf, vector_of(start), math.nan, True, "warm")], omega, size,
@@ -154,6 +156,7 @@ def warm_full(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant],
     # the neighbour's design: a local solve from its own IPOPT point when this process solved it;
     # the screen's point runs only when the screen predicts it better than what the start reached
     known = nlp.recall(vector_of(start))
+    omega = known_sample(nlp, data, known, omega, size)
     pre = nlp.solve(data, free_values(data, vector_of(start)), padded(omega, size), warm=known, local=True) \
         if known is not None else None
     starts, first = lazy_starts(joint, data, nlp, box, starts, omega, size, first=pre)
@@ -190,6 +193,44 @@ def warm_full(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant],
                    "iterations": iterations, "shared_rounds": shared_rounds,
                    "objectives": [jsonable(x[0]) for x in scored]}
     return g, j, v
+
+
+def known_sample(nlp: NlpProblem, data: DesignData, known: NlpResult | None, omega: NDArray[np.float64],
+                 size: int) -> NDArray[np.float64]:
+    """The constraint sample a warm solve from ``known`` starts with: the frequencies ``known``
+    was solved on (those its exchange and shared rounds added where the design dipped) when it
+    solved this same problem, else ``omega``.
+
+    Restarting IPOPT from a remembered point with its multipliers needs the rows they belong to:
+    on the initial sample the duals of the added frequencies land on other rows (a re-solve of
+    the same problem took 25 L-BFGS iterations and a shared round instead of 3 iterations).  A
+    neighbouring problem (a sweep point, a sensitivity change) starts from ``omega`` as a cold
+    solve does: its neighbour's added frequencies cost it more iterations than they save
+    (measured on problems/sweep_damping.yaml).
+
+    Parameters
+    ----------
+    nlp : NlpProblem
+        The compiled problem.
+    data : DesignData
+        The problem being solved.
+    known : NlpResult or None
+        A remembered solve (:meth:`~synth.optimize.nlp.NlpProblem.recall`).
+    omega : ndarray of float
+        The initial constraint sample, rad/s.
+    size : int
+        Constraint slots of the compiled problem.
+
+    Returns
+    -------
+    ndarray of float
+        Constraint frequencies, rad/s.
+    """
+    if known is None or known.omega is None or known.parameters is None or len(known.omega) != size:
+        return omega
+    w = np.unique(known.omega)
+    same = np.array_equal(nlp.parameters(data, padded(w, size)), known.parameters)
+    return w if same else omega
 
 
 def _start_if_better(joint: Joint, data: DesignData, box: list[Plant], ctrl: Controller, start: Gains, j: float,

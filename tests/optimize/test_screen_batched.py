@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from helpers import PROBLEMS
+from helpers import FOUR_GAIN, PROBLEMS
 from synth.model.objective import METRICS, metric_values, metric_values_parts, objective
 from synth.model.twoport import plants
 from synth.optimize.candidates import gains_of
@@ -28,19 +28,6 @@ from synth.optimize.screen import WORK, Screen, axes, screen
 from synth.spec.load import load_problem
 from synth.spec.problem import GAIN_NAMES, Joint
 
-FOUR_GAIN: dict[str, Any] = {
-    "name": "four_gain_continuous",
-    "description": "4 free gains, 3 environments, continuous; master 0.2 kg / 5 N·s/m, slave 1 kg / 25 N·s/m",
-    "robot": {"master": {"mass": 0.2, "damping": 5.0}, "slave": {"mass": 1.0, "damping": 25.0}},
-    "controller": {"gains": {"k": 1000.0, "w0": 75.0}, "free": ["k", "w0", "m_s_ff", "b_s_ff"],
-                   "bounds": {"k": [200, 3000], "w0": [12.566, 314.16], "m_s_ff": [0.0, 1.0],
-                              "b_s_ff": [-10.0, 10.0]}},
-    "environments": [{"name": "soft tissue", "stiffness": 100.0, "damping": 1.0},
-                     {"name": "firm tissue", "stiffness": 300.0, "damping": 2.0},
-                     {"name": "rubber band", "stiffness": 1000.0, "damping": 2.0}],
-    "objective": {"band_hz": [0.1, 5.0], "points": 50},
-}
-"""The issue's continuous 4-gain problem (a copy of bench/bench_profile.py's)."""
 
 PROBLEM_FILES = ["davinci_psm", "paper_example", "opt_all_gains", "opt_worst_case", "opt_robust_box",
                  "opt_noise_limit"]
