@@ -12,7 +12,6 @@ before it was batched).
 from __future__ import annotations
 
 import itertools
-from typing import Any
 
 import numpy as np
 import pytest
