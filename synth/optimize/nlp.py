@@ -45,11 +45,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from synth.optimize.nlp_result import NlpResult, map_status
+from synth.optimize.pairs import add, div, mul, scale
 from synth.optimize.status import Status
 from synth.spec.problem import GAIN_NAMES
 from synth.optimize.constraints import noise_nodes
-from synth.optimize.data import SAFETY, DesignData, normaliser
-from synth.optimize.nlp_hessian import epigraph, hess_lag, jac_g
+from synth.optimize.data import SAFETY, DesignData, normaliser, padded
+from synth.optimize.nlp_chunks import Pieces, band_layout, objective_pieces, slots, stability_pieces
+from synth.optimize.nlp_hessian import epigraph, grad_f, hess_lag, jac_g
 
 __all__ = ["LBFGS_ITER", "LOCAL_OPTIONS", "REMEMBERED", "WARM_OPTIONS", "EXPAND_CORNERS", "map_status", "NlpResult", "NlpProblem"]
 
@@ -77,28 +79,11 @@ WARM_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bou
                 "warm_start_slack_bound_push": 1e-6, "warm_start_mult_bound_push": 1e-6}
 """IPOPT options of a solve restarted from an earlier solution's primal and dual point."""
 
-EXPAND_CORNERS = 2
-"""Up to this many robot corners the NLP is expanded to one SX graph; above, each corner's
-objective (and its Hessian) is one SX function mapped over the corners in an MX graph."""
-
-# --- complex arithmetic on (re, im) pairs of SX ---------------------------------------------
-
-def _mul(a: tuple[Any, Any], b: tuple[Any, Any]) -> tuple[Any, Any]:
-    return a[0] * b[0] - a[1] * b[1], a[0] * b[1] + a[1] * b[0]
-
-
-def _add(*zs: tuple[Any, Any]) -> tuple[Any, Any]:
-    return sum(z[0] for z in zs), sum(z[1] for z in zs)
-
-
-def _scale(c: Any, a: tuple[Any, Any]) -> tuple[Any, Any]:
-    return c * a[0], c * a[1]
-
-
-def _div(a: tuple[Any, Any], b: tuple[Any, Any]) -> tuple[Any, Any]:
-    den = b[0] * b[0] + b[1] * b[1]
-    return (a[0] * b[0] + a[1] * b[1]) / den, (a[1] * b[0] - a[0] * b[1]) / den
-
+EXPAND_CORNERS = 0
+"""Up to this many robot corners the NLP is expanded to one SX graph with CasADi's own
+derivatives; above, each corner's objective is one SX function mapped over the corners in an MX
+graph with the chunked derivatives of :mod:`synth.optimize.nlp_chunks`, which build ~5x faster
+and evaluate as fast.  0: always the latter (tests raise it to compare against the expanded form)."""
 
 class NlpProblem:
     """The compiled IPOPT problem for one structure.
@@ -117,7 +102,7 @@ class NlpProblem:
     def __init__(self, data: DesignData, n_omega: int, ipopt: dict[str, Any] | None = None) -> None:
         import casadi as ca
 
-        self.n_omega = n_omega
+        self.n_omega = n_omega = slots(n_omega)      # whole chunks of constraint slots
         self.sampled = data.sampled
         # without delay (continuous) Re z11, Re z22 are constant: one row each
         self.delayed = data.tau > 0 or self.sampled
@@ -141,16 +126,16 @@ class NlpProblem:
             u = w / g["w0"]
             den = 1 + u * u
             f1 = (1 / den, -u / den)
-            f2 = _mul(f1, f1)
+            f2 = mul(f1, f1)
             d = (ca.cos(w * tau), -ca.sin(w * tau))
             c = (g["b_c"] + 0 * w, -g["k"] / w)
             s = (0 * w, w)
-            dc = _mul(d, c)
-            z11 = _add((b_m + 0 * w, m_m * w), dc)
-            z22 = _add((b_s + 0 * w, m_s * w), dc)
-            sf2 = _mul(s, f2)
-            z12 = _mul(d, _add(_scale(g["m_m_ff"], sf2), _scale(g["b_m_ff"], f1), c))
-            z21 = _mul(d, _add(_scale(g["m_s_ff"], sf2), _scale(g["b_s_ff"], f1), c))
+            dc = mul(d, c)
+            z11 = add((b_m + 0 * w, m_m * w), dc)
+            z22 = add((b_s + 0 * w, m_s * w), dc)
+            sf2 = mul(s, f2)
+            z12 = mul(d, add(scale(g["m_m_ff"], sf2), scale(g["b_m_ff"], f1), c))
+            z21 = mul(d, add(scale(g["m_s_ff"], sf2), scale(g["b_s_ff"], f1), c))
             return z11, z12, z21, z22
 
         def zs_sampled(w: Any, corner: int) -> tuple[tuple[Any, Any], ...]:
@@ -167,57 +152,66 @@ class NlpProblem:
             om = w0 / ca.tan(w0 * period / 2) * t            # σ = j·om
             den = om * om + w0 * w0
             v = (om * om * w0 / den, om * w0 * w0 / den)
-            acc = _mul(v, v)
+            acc = mul(v, v)
             iota = (-period / 2 + 0 * w, -period / (2 * t))
             d = (ca.cos(dsamp * theta), -ca.sin(dsamp * theta))
-            di = _mul(d, iota)
-            k_diag = _add((g["k"] + 0 * w, 0 * w), _scale(g["b_c"], v))
-            zc = _mul(di, k_diag)
-            z11 = _add((b_m + 0 * w, 0 * w), zc)
-            z22 = _add((b_s + 0 * w, 0 * w), zc)
-            z12 = _mul(di, _add(k_diag, _scale(g["m_m_ff"], acc), _scale(g["b_m_ff"], v)))
-            z21 = _mul(di, _add(k_diag, _scale(g["m_s_ff"], acc), _scale(g["b_s_ff"], v)))
+            di = mul(d, iota)
+            k_diag = add((g["k"] + 0 * w, 0 * w), scale(g["b_c"], v))
+            zc = mul(di, k_diag)
+            z11 = add((b_m + 0 * w, 0 * w), zc)
+            z22 = add((b_s + 0 * w, 0 * w), zc)
+            z12 = mul(di, add(k_diag, scale(g["m_m_ff"], acc), scale(g["b_m_ff"], v)))
+            z21 = mul(di, add(k_diag, scale(g["m_s_ff"], acc), scale(g["b_s_ff"], v)))
             return z11, z12, z21, z22
 
-        # The objective of ONE corner is an SX function of (y, par, corner) that is mapped over the
-        # corners in an MX graph: CasADi differentiates the single-corner function once (its
-        # Hessian is built for one corner, not for all of them inlined), which is most of the
-        # build time of a robust problem (16 corners) — the solutions are those of the inlined form.
+        # The objective of ONE corner is an SX function of (y, par, corner) mapped over the corners
+        # in an MX graph; its derivatives (and the stability rows') are built for a chunk of points
+        # and mapped over the chunks (synth.optimize.nlp_chunks): the build costs a chunk, not a band.
         worst_metric = data.metric == "worst_case"
         cc = ca.SX.sym("corner", 4)
         plant = (cc[0], cc[1], cc[2], cc[3])
         total, werr, worst_start = self._corner_terms(ca, data, zs(syms["band"], plant), syms)
-        f_corner = ca.Function("corner_objective", [y, par, cc], [total, werr])
+        f_corner = ca.Function("corner_objective", [y, par, cc], [total, werr if worst_metric else ca.SX(0, 1)])
         f_start = ca.Function("corner_start", [y, par, cc], [worst_start, total])
-        # stability constraints at the sample frequencies (and the noise limit): one SX function
-        w = syms["omega"]
-        stab = []
-        for c in range(ns):
+        at, o = {}, 0
+        for k in self._order:
+            at[k] = (o, sizes[k])
+            o += sizes[k]
+
+        def chunk_err(band: Any, env: Any) -> Any:
+            return self._env_terms(ca, data, zs(band, plant), (env[0], env[1], env[2]), band)[0]
+
+        def stab_rows(w: Any, norm: Any, c: int) -> tuple[Any, Any, Any]:
             b_m, b_s = syms["stab"][4 * c + 1], syms["stab"][4 * c + 3]
             stab_plant = tuple(syms["stab"][4 * c + i] for i in range(4))
             z11, z12, z21, z22 = zs_sampled(w, c) if self.sampled else zs(w, stab_plant)
             a = 2 * z11[0] * z22[0]
-            p = _mul(z12, z21)
+            p = mul(z12, z21)
             q = a * a - 2 * a * p[0] - p[1] * p[1] - mu * a * a
-            r11, r22 = (z11[0], z22[0]) if self.delayed else (z11[0][0], z22[0][0])
-            stab += [r11 / ca.fmax(b_m, 1e-9) - mu, r22 / ca.fmax(b_s, 1e-9) - mu, q / syms["norm"]]
-        n_stab = ns * ((3 if self.delayed else 1) * n_omega + (0 if self.delayed else 2))
-        n_noise = 0
-        rest = [ca.vertcat(*stab)]
-        if data.noise is not None:
-            rest.append(self._noise(ca, g, syms["noise"]))
-            n_noise = 2
-        f_rest = ca.Function("stability", [y, par], [ca.vertcat(*rest)])
+            return z11[0] / ca.fmax(b_m, 1e-9) - mu, z22[0] / ca.fmax(b_s, 1e-9) - mu, q / norm
+
+        def chunk_rows(w: Any, norm: Any) -> Any:
+            rows = [stab_rows(w, norm, c) for c in range(ns)]
+            return ca.vertcat(*[r[i] for r in rows for i in ((0, 1, 2) if self.delayed else (2,))])
+
+        # without delay (continuous) Re z11, Re z22 do not depend on ω: one row each, before the slots
+        head = ca.SX(0, 1) if self.delayed else ca.vertcat(*[r for c in range(ns) for r in stab_rows(ca.SX(1.0), 1, c)[:2]])
+        tail = self._noise(ca, g, syms["noise"]) if data.noise is not None else ca.SX(0, 1)
+        rest, rest_jac, rest_hess, n_rest = stability_pieces(ca, (y, par), chunk_rows, head, tail, at, n_omega)
+        layout = band_layout(nb, ne)
+        pieces = Pieces(*objective_pieces(ca, (y, par, cc), chunk_err, layout, at, int(par.numel()), ne, nb, worst_metric),
+                        rest, rest_jac, rest_hess, n_rest)
+        n_noise = int(tail.numel())
+        n_stab = n_rest - n_noise
 
         # the NLP, in MX over the mapped corner function
         n_epi_vars = (nc if worst_metric else 0) + (1 if nc > 1 and data.robust == "worst" else 0)
         ym, eps = ca.MX.sym("y", nf), ca.MX.sym("eps", n_epi_vars)
         pm = ca.MX.sym("p", int(par.numel()))
-        off = sum(sizes[k] for k in self._order[: self._order.index("corners")])
-        corners_m = ca.reshape(pm[off: off + 4 * nc], 4, nc)
+        corners_m = ca.reshape(pm[at["corners"][0]: at["corners"][0] + 4 * nc], 4, nc)
         totals, werrs = f_corner.map(nc)(ym, pm, corners_m)          # (1, nc), (ne·nb, nc)
         epi_cons, goal = epigraph(ca, data, totals, werrs, eps)
-        gvec = ca.vertcat(f_rest(ym, pm), *epi_cons)
+        gvec = ca.vertcat(rest(ym, pm), *epi_cons)
         self._n = {"stab": n_stab, "noise": n_noise, "epi": int(gvec.numel()) - n_stab - n_noise}
         xvar = ca.vertcat(ym, eps)
         self.n_free, self.n_eps = nf, int(eps.numel())
@@ -225,14 +219,14 @@ class NlpProblem:
                 "acceptable_iter": 5, "mu_init": 1e-4, **(ipopt or {})}
         problem = self.problem = {"x": xvar, "p": pm, "f": goal, "g": gvec}   # (tests check the derivatives on it)
         opts: dict[str, Any] = {"print_time": False, "ipopt": base}
-        local_opts: dict[str, Any] = {"print_time": False, "expand": nc <= EXPAND_CORNERS}
+        local_opts: dict[str, Any] = {"print_time": False}
         if nc > EXPAND_CORNERS:
-            sym = (y, par, cc)
-            opts["hess_lag"] = hess_lag(ca, data, sym, (total, werr), f_rest, xvar, pm, corners_m,
-                                        n_stab + n_noise, int(gvec.numel()))
-            local_opts["jac_g"] = opts["jac_g"] = jac_g(ca, data, sym, (total, werr), f_rest, xvar, pm, corners_m)
-        else:   # few corners: the expanded (SX) form evaluates fastest and builds as fast
-            opts["expand"] = True
+            derivs = (ca, data, pieces, f_corner, xvar, pm, corners_m)
+            opts["hess_lag"] = hess_lag(ca, data, pieces, xvar, pm, corners_m, int(gvec.numel()))
+            local_opts["jac_g"] = opts["jac_g"] = jac_g(*derivs)
+            local_opts["grad_f"] = opts["grad_f"] = grad_f(*derivs)
+        else:   # (a reference for the tests: CasADi's own derivatives of the expanded graph)
+            local_opts["expand"] = opts["expand"] = True
         self.solver = ca.nlpsol("synth_design", "ipopt", problem, opts)
         # the local solvers (see solve(local=True)), built on first use: L-BFGS, and L-BFGS restarted
         # from a solution's primal and dual point with a small barrier
@@ -258,27 +252,33 @@ class NlpProblem:
         and, for a feasible start of the epigraph variables, the worst weighted ``|ln r|``."""
         band = syms["band"]
         nb, ne = len(data.band), len(data.env)
-        z11, z12, z21, z22 = z
         total, worst = 0, 0
         werr = []
         for e in range(ne):
-            m_e, b_e, k_e = (syms["env"][3 * e + i] for i in range(3))
-            ze = (b_e + 0 * band, m_e * band - k_e / band)
-            zt = _add(z11, _scale(-1.0, _div(_mul(z12, z21), _add(z22, ze))))
-            r = _div(zt, ze)
+            env = tuple(syms["env"][3 * e + i] for i in range(3))
+            err, lerr = NlpProblem._env_terms(ca, data, z, env, band)
             w_e = syms["weight"][e]
-            mag2 = r[0] * r[0] + r[1] * r[1]
-            lerr = (0.5 * ca.log(mag2)) ** 2 + ca.atan2(r[1], r[0]) ** 2
-            if data.metric in ("log", "worst_case"):
-                err = lerr
-            elif data.metric == "magnitude_db":
-                err = (10.0 / math.log(10.0) * ca.log(mag2)) ** 2
-            else:
-                err = (r[0] - 1) ** 2 + r[1] ** 2
             werr.append(w_e ** 2 * err)
             total = total + w_e * ca.sum1(err) / (nb * ne)
             worst = ca.fmax(worst, ca.mmax(w_e * ca.sqrt(lerr)))
         return total, ca.vertcat(*werr), worst
+
+    @staticmethod
+    def _env_terms(ca: Any, data: DesignData, z: tuple[tuple[Any, Any], ...], env: tuple[Any, Any, Any],
+                   band: Any) -> tuple[Any, Any]:
+        """The metric and ``|ln r|²`` at the ``band`` points against one environment ``(m, b, k)``."""
+        z11, z12, z21, z22 = z
+        m_e, b_e, k_e = env
+        ze = (b_e + 0 * band, m_e * band - k_e / band)
+        zt = add(z11, scale(-1.0, div(mul(z12, z21), add(z22, ze))))
+        r = div(zt, ze)
+        mag2 = r[0] * r[0] + r[1] * r[1]
+        lerr = (0.5 * ca.log(mag2)) ** 2 + ca.atan2(r[1], r[0]) ** 2
+        if data.metric in ("log", "worst_case"):
+            return lerr, lerr
+        if data.metric == "magnitude_db":
+            return (10.0 / math.log(10.0) * ca.log(mag2)) ** 2, lerr
+        return (r[0] - 1) ** 2 + r[1] ** 2, lerr
 
     @staticmethod
     def _noise(ca: Any, g: dict[str, Any], noise: Any) -> Any:
@@ -291,12 +291,12 @@ class NlpProblem:
         om = w0 / ca.tan(w0 / (2 * rate)) * t           # s_d = j·om
         den = om * om + w0 * w0
         v = (om * om * w0 / den, om * w0 * w0 / den)     # s_d w0/(s_d + w0)
-        acc = _mul(v, v)
-        cpl = _add(_scale(g["b_c"], v), (g["k"] + 0 * om, 0 * om))
+        acc = mul(v, v)
+        cpl = add(scale(g["b_c"], v), (g["k"] + 0 * om, 0 * om))
         var_c = ca.mtimes(wq, cpl[0] ** 2 + cpl[1] ** 2)
 
         def mean_sq(m_ff: Any, b_ff: Any) -> Any:
-            h = _add(_scale(m_ff, acc), _scale(b_ff + g["b_c"], v), (g["k"] + 0 * om, 0 * om))
+            h = add(scale(m_ff, acc), scale(b_ff + g["b_c"], v), (g["k"] + 0 * om, 0 * om))
             return ca.mtimes(wq, h[0] ** 2 + h[1] ** 2)
 
         master = q_s ** 2 / 12 * mean_sq(g["m_m_ff"], g["b_m_ff"]) + q_m ** 2 / 12 * var_c
@@ -317,6 +317,7 @@ class NlpProblem:
         -------
         ndarray of float
         """
+        omega = padded(omega, self.n_omega)         # (slots are whole chunks: the caller's size rounded up)
         parts = {"lo": data.lo, "hi": data.hi, "fixed": data.fixed, "corners": data.corners.ravel(),
                  "stab": data.stab.ravel(),
                  "env": data.env.ravel(), "weight": data.weight, "band": data.band, "tau": [data.tau],

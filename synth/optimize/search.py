@@ -57,7 +57,7 @@ from synth.certify.joint import certify_design
 from synth.model.objective import objective
 from synth.files import jsonable
 from synth.model.twoport import Gains, Plant, plants
-from synth.optimize.candidates import Candidate, binding_corner, candidate, gains_of, noise_ok, vector_of
+from synth.optimize.candidates import Candidate, binding_corner, candidate, free_values, gains_of, noise_ok, vector_of
 from synth.optimize.data import EXTRA_SLOTS, DesignData, constraint_grid, design_data
 from synth.optimize.dense import dense_violations, explain_infeasible
 from synth.optimize.rounds import BEST_RTOL, compiled_nlp, exchange, multistart
@@ -285,8 +285,16 @@ def _inert_w0_stated(joint: Joint, data: DesignData, box: list[Plant], ctrl: Con
     if not (v2.absolutely_stable and noise_ok(data, g2) and j2 <= j * (1 + 1e-12) + 1e-15):
         return g, j, v
     known = nlp.recall(vector_of(g))
-    if known is not None:   # the warm re-solves from this design start from the same IPOPT point
-        nlp.remember(dataclasses.replace(known, gains=vector_of(g2)))
+    if known is not None and known.primal is not None:
+        # the warm re-solves from this design start from its IPOPT point moved to the stated w0 (at
+        # the drifted w0, a neighbour's local solve stays in the flat valley of a zero feed-forward:
+        # sweep_damping's 4.8 N·s/m point from the 1.2 one, J 1.5059 against the cold 1.4785)
+        i = data.free.index("w0")
+        primal, lam_x = known.primal.copy(), None if known.lam_x is None else known.lam_x.copy()
+        primal[i] = data.to_unit(free_values(data, vector_of(g2)))[i]
+        if lam_x is not None:
+            lam_x[i] = 0.0                           # off its bound: no bound multiplier
+        nlp.remember(dataclasses.replace(known, gains=vector_of(g2), primal=primal, lam_x=lam_x))
     info["inert"] = ["w0"]
     return g2, j2, v2
 

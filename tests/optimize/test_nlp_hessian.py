@@ -12,12 +12,13 @@ import synth.optimize.nlp as nlpmod
 from synth.optimize.data import constraint_grid, design_data, padded
 from synth.optimize.nlp_hessian import SKIP_BELOW
 from synth.spec.load import load_problem
-from helpers import REPO
+from helpers import FOUR_GAIN, REPO
 
 
-def _compiled(metric: str, robust: str) -> tuple[nlpmod.NlpProblem, np.ndarray, np.ndarray]:
-    j = load_problem(REPO / "problems" / "davinci_psm.yaml",
-                     [f"objective.metric={metric}", f"objective.robust={robust}", "objective.points=8"]).joints[0]
+def _compiled(metric: str, robust: str, source: object = None, extra: tuple[str, ...] = ("objective.points=8",)
+              ) -> tuple[nlpmod.NlpProblem, np.ndarray, np.ndarray]:
+    j = load_problem(source or REPO / "problems" / "davinci_psm.yaml",
+                     [f"objective.metric={metric}", f"objective.robust={robust}", *extra]).joints[0]
     data = design_data(j)
     w = constraint_grid(data)
     size = len(w) + 4
@@ -41,6 +42,26 @@ def test_jacobian_equals_casadis_own(metric: str, robust: str) -> None:
     assert j.shape == j_ref.shape
     assert np.allclose(j, j_ref, rtol=1e-9, atol=1e-9 * np.abs(j_ref).max())
     assert np.abs(j_ref[-len(x):]).max() > 0          # the epigraph rows carry the objective's gradient
+
+
+@pytest.mark.parametrize("source,extra", [
+    (FOUR_GAIN, ("objective.points=51",)),                          # continuous, no delay: 3a/3b rows before the slots; a padded chunk
+    (REPO / "problems" / "opt_noise_limit.yaml", ()),               # the force-noise rows after the slots
+    (REPO / "problems" / "paper_example.yaml", ("objective.points=23",)),   # one corner
+])
+def test_derivatives_equal_casadis_own_on_other_structures(source: object, extra: tuple[str, ...]) -> None:
+    nlp, x, par = _compiled("log", "worst", source, extra)
+    pr = nlp.problem
+    ref = ca.Function("ref", [pr["x"], pr["p"]], [ca.jacobian(pr["g"], pr["x"]), ca.gradient(pr["f"], pr["x"])])
+    j_ref, g_ref = (np.asarray(ca.densify(v)) for v in ref(x, par))
+    out = nlp.solver.get_function("nlp_jac_g").call({"x": x, "p": par})
+    assert np.allclose(np.asarray(ca.densify(out["jac_g_x"])), j_ref, rtol=1e-9, atol=1e-9 * np.abs(j_ref).max())
+    grad = nlp.solver.get_function("nlp_grad_f").call({"x": x, "p": par})["grad_f_x"]
+    assert np.asarray(ca.densify(grad)).shape == g_ref.shape           # a column, as IPOPT reads it
+    assert np.allclose(np.asarray(ca.densify(grad)), g_ref, rtol=1e-9, atol=1e-12)
+    lam = -np.random.default_rng(2).uniform(0.1, 1.0, int(pr["g"].numel()))
+    h, h_ref = _hessians(nlp, x, par, lam)
+    assert np.allclose(h, h_ref, rtol=1e-9, atol=1e-9 * np.abs(h_ref).max())
 
 
 def _hessians(nlp: nlpmod.NlpProblem, x: np.ndarray, par: np.ndarray, lam_g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -7,10 +7,11 @@ import numpy as np
 import pytest
 
 import synth.optimize.nlp as nlpmod
+from synth.optimize.data import design_data
 from synth.certify.joint import certify_design
 from synth.model.objective import objective
 from synth.model.twoport import plants
-from synth.optimize.candidates import vector_of
+from synth.optimize.candidates import free_values, vector_of
 from synth.optimize.search import W0_USERS, optimize_joint
 from helpers import problem_joints
 
@@ -30,7 +31,12 @@ def test_an_inert_w0_keeps_its_stated_value_and_nothing_else_changes() -> None:
         assert a.absolutely_stable and b.absolutely_stable and a.min_eta == pytest.approx(b.min_eta, rel=1e-12)
         assert a.margin == pytest.approx(b.margin, rel=1e-9)
     (nlp,) = [v for v in cache.values() if isinstance(v, nlpmod.NlpProblem)]
-    assert nlp.recall(vector_of(g)) is not None                    # warm re-solves still start from its IPOPT point
+    known = nlp.recall(vector_of(g))
+    assert known is not None                                       # warm re-solves still start from its IPOPT point,
+    data = design_data(joint)                                      # moved to the design's own (stated) w0, off its bound
+    i = data.free.index("w0")
+    assert known.primal[i] == pytest.approx(data.to_unit(free_values(data, vector_of(g)))[i], abs=1e-12)
+    assert 0.0 < known.primal[i] < 1.0 and known.lam_x[i] == 0.0
 
 
 def test_a_w0_that_shapes_the_feed_forward_is_the_optimizer_s() -> None:
