@@ -55,7 +55,7 @@ import numpy as np
 import numpy.polynomial.polynomial as P
 from numpy.typing import NDArray
 
-from synth.certify.roots import drop_noise, positive_real_roots
+from synth.certify.roots import bounded_minimum, drop_noise, positive_real_roots
 from synth.certify.verdict import TOL, Condition, Verdict, verdict_from
 from synth.model.twoport import Gains, Plant, TwoPort
 
@@ -342,8 +342,6 @@ def _tail_start(tp: TwoPort, cap: float = 1e9) -> float:
 
 
 def _grid(tp: TwoPort) -> Verdict:
-    from scipy.optimize import minimize_scalar
-
     g = tp.gains
     w_hi = _tail_start(tp)
     tail_ok = w_hi < 1e9
@@ -368,8 +366,8 @@ def _grid(tp: TwoPort) -> Verdict:
         for j in inner:
             lo_w, hi_w = grid[j - 1], grid[j + 1]
             f = lambda x: float(_margins(tp, np.array([x]))[which][0])  # noqa: E731
-            res = minimize_scalar(f, bounds=(lo_w, hi_w), method="bounded", options={"xatol": 1e-10 * hi_w})
-            v, w = (float(res.fun), float(res.x)) if res.fun < arr[j] else (float(arr[j]), float(grid[j]))
+            x, fx = bounded_minimum(f, lo_w, hi_w, 1e-10 * hi_w)
+            v, w = (float(fx), float(x)) if fx < arr[j] else (float(arr[j]), float(grid[j]))
             if v < best_v:
                 best_v, best_w = v, w
         if which != 2 and arr[0] <= best_v + 1e-12 * max(1.0, abs(best_v)):

@@ -15,13 +15,14 @@ coefficients have one sign (then no root lies near the positive axis at all).
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 import numpy as np
 import numpy.polynomial.polynomial as P
 from numpy.typing import NDArray
-from scipy.linalg.lapack import dgeev as _dgeev
 
-__all__ = ["positive_real_roots", "positive_roots", "backward_errors", "newton_ratio", "aberth", "drop_noise"]
+__all__ = ["positive_real_roots", "positive_roots", "backward_errors", "newton_ratio", "aberth", "drop_noise",
+           "bounded_minimum"]
 
 Real = NDArray[np.float64]
 Cplx = NDArray[np.complex128]
@@ -212,21 +213,16 @@ def _newton_steps(c: Real, x: Real, steps: int = 2) -> Real:
 def _companion_eigvals(c: Real) -> Cplx:
     """Eigenvalues of the (upper Hessenberg) companion matrix of ``c`` (ascending), shape (n,).
 
-    LAPACK ``dgeev`` (balancing, Hessenberg QR: what :func:`numpy.linalg.eigvals` calls), called
-    directly to save the wrapper's overhead; non-finite input goes through numpy (which raises).
+    :func:`numpy.linalg.eigvals`: LAPACK ``dgeev`` (balancing, Hessenberg QR), the same values
+    bit for bit as scipy's ``dgeev`` (tests/certify/test_roots_eigvals.py) without importing
+    scipy.linalg (0.2 s of every ``solve``'s start-up); it raises on non-finite input and when
+    the QR iteration does not converge.
     """
     n = len(c) - 1
     comp = np.zeros((n, n))
     comp.ravel()[n::n + 1] = 1.0                         # ones on the subdiagonal
-    last = -c[:-1] / c[-1]
-    if not np.isfinite(last).all():
-        comp[:, -1] = last
-        return np.linalg.eigvals(comp)
-    comp[:, -1] = last
-    wr, wi, _, _, info = _dgeev(comp, compute_vl=0, compute_vr=0)
-    if info != 0:
-        return np.linalg.eigvals(comp)
-    return wr + 1j * wi
+    comp[:, -1] = -c[:-1] / c[-1]
+    return np.asarray(np.linalg.eigvals(comp), dtype=complex)
 
 
 def _backward_errors_fast(c: Real, z: Cplx) -> Real:
@@ -283,3 +279,97 @@ def positive_roots(c: Real, tol: float = 1e-5) -> Real:
         return np.empty(0)
     x = _newton_steps(c, r.real[keep])
     return x[np.isfinite(x) & (x > 0)]
+
+
+def bounded_minimum(f: Callable[[float], float], lo: float, hi: float, xatol: float,
+                    maxiter: int = 500) -> tuple[float, float]:
+    """A local minimum of ``f`` on ``[lo, hi]``: Brent's bounded method (golden section and
+    parabolic steps), the arithmetic of scipy's ``minimize_scalar(method="bounded")`` step for
+    step, so the same ``(x, f(x))`` bit for bit (tests/certify/test_roots_bounded_minimum.py)
+    without importing scipy.optimize (0.1 s) into the grid certificate.
+
+    Parameters
+    ----------
+    f : callable
+        ``f(x) -> float``.
+    lo, hi : float
+        The bracket, ``lo <= hi``, finite.
+    xatol : float
+        Absolute tolerance on ``x``.
+    maxiter : int
+        At most this many evaluations of ``f``.
+
+    Returns
+    -------
+    x : float
+        Where the smallest value found is.
+    fx : float
+        ``f(x)``.
+    """
+    sqrt_eps = math.sqrt(2.2e-16)
+    golden_mean = 0.5 * (3.0 - math.sqrt(5.0))
+    a, b = float(lo), float(hi)
+    fulc = a + golden_mean * (b - a)
+    nfc = xf = fulc
+    rat = e = 0.0
+    fx = f(xf)
+    num = 1
+    ffulc = fnfc = fx
+    xm = 0.5 * (a + b)
+    tol1 = sqrt_eps * abs(xf) + xatol / 3.0
+    tol2 = 2.0 * tol1
+    while abs(xf - xm) > (tol2 - 0.5 * (b - a)):
+        golden = True
+        if abs(e) > tol1:                                # try a parabolic fit
+            golden = False
+            r = (xf - nfc) * (fx - ffulc)
+            q = (xf - fulc) * (fx - fnfc)
+            p = (xf - fulc) * q - (xf - nfc) * r
+            q = 2.0 * (q - r)
+            if q > 0.0:
+                p = -p
+            q = abs(q)
+            r, e = e, rat
+            if abs(p) < abs(0.5 * q * r) and p > q * (a - xf) and p < q * (b - xf):
+                rat = (p + 0.0) / q
+                x = xf + rat
+                if (x - a) < tol2 or (b - x) < tol2:
+                    rat = tol1 * (_sign(xm - xf) + ((xm - xf) == 0))
+            else:
+                golden = True
+        if golden:                                       # a golden-section step
+            e = (a - xf) if xf >= xm else (b - xf)
+            rat = golden_mean * e
+        step = max(abs(rat), tol1) if rat == rat and tol1 == tol1 else math.nan
+        x = xf + (_sign(rat) + (rat == 0)) * step
+        fu = f(x)
+        num += 1
+        if fu <= fx:
+            if x >= xf:
+                a = xf
+            else:
+                b = xf
+            fulc, ffulc = nfc, fnfc
+            nfc, fnfc = xf, fx
+            xf, fx = x, fu
+        else:
+            if x < xf:
+                a = x
+            else:
+                b = x
+            if fu <= fnfc or nfc == xf:
+                fulc, ffulc = nfc, fnfc
+                nfc, fnfc = x, fu
+            elif fu <= ffulc or fulc == xf or fulc == nfc:
+                fulc, ffulc = x, fu
+        xm = 0.5 * (a + b)
+        tol1 = sqrt_eps * abs(xf) + xatol / 3.0
+        tol2 = 2.0 * tol1
+        if num >= maxiter:
+            break
+    return xf, fx
+
+
+def _sign(x: float) -> float:
+    """``numpy.sign`` of a float: -1, 0 or 1, nan for nan."""
+    return math.nan if x != x else float(x > 0) - float(x < 0)

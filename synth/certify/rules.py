@@ -29,13 +29,18 @@ import math
 from dataclasses import dataclass
 from typing import Any, Callable
 
-from synth.certify.checker import certify_box
+import numpy as np
+from numpy.typing import NDArray
+
+from synth.certify.checker import certify_box, margins
 from synth.certify.joint import certify_design
-from synth.model.twoport import Gains, Plant
+from synth.certify.roots import bounded_minimum
+from synth.certify.verdict import TOL
+from synth.model.twoport import Gains, Plant, TwoPort
 from synth.spec.problem import Controller
 
 __all__ = ["IM_PEAK", "RE_PEAK", "RuleBounds", "paper_rule", "rule_bounds", "exact_boundary", "delay_model_boundary",
-           "delay_model_comparison"]
+           "delay_model_comparison", "delay_model_hint"]
 
 IM_PEAK = 0.6495190528383290
 """max over x >= 0 of 2x/(1+x²)², reached at x = 1/√3 (the paper's 1.3 is 2× this, doubled again)."""
@@ -151,7 +156,9 @@ def delay_model_boundary(plants: list[Plant], gains: Gains, tau: float, name: st
     """The same bisection under the continuous half-period-delay model ``e^{-sτ}`` of a sampled loop.
 
     Not a stability proof for the sampled controller (docs/theory.md §3); only the comparison
-    ``solve`` prints uses it.
+    ``solve`` prints uses it.  For ``m_s_ff`` the bisection is told where 3c is expected to fail
+    first (:func:`delay_model_hint`), so it reaches the plain bisection's answer in a few calls
+    of the certificate.
 
     Parameters
     ----------
@@ -170,18 +177,103 @@ def delay_model_boundary(plants: list[Plant], gains: Gains, tau: float, name: st
     -------
     float
     """
-    return _bisect(lambda x: certify_box(plants, gains.with_(**{name: x}), tau).absolutely_stable, lo, hi, xtol)
+    hint = (lambda: delay_model_hint(plants, gains, tau, hi)) if name == "m_s_ff" else None
+    return _bisect(lambda x: certify_box(plants, gains.with_(**{name: x}), tau).absolutely_stable, lo, hi, xtol,
+                   hint)
 
 
-def _bisect(ok: Callable[[float], bool], lo: float, hi: float, xtol: float) -> float:
-    """Largest ``x`` in ``[lo, hi]`` with ``ok(x)`` (``ok`` monotone: true below, false above)."""
+def delay_model_hint(plants: list[Plant], gains: Gains, tau: float, hi: float) -> float | None:
+    """Where the delay model's 3c is expected to fail first as ``m_s_ff`` grows: a point to ask
+    the certificate about, not a verdict.
+
+    ``m_s_ff`` enters ``z21`` alone and linearly, so ``p = z12 z21 = p0 + x p1`` with ``a`` fixed, and
+    at each frequency 3c's form ``a² - 2a Re p - (Im p)²`` is a concave quadratic in ``x`` whose
+    positive root is that frequency's limit.  The smallest limit on a grid, polished between its
+    neighbours, then one secant step onto ``η - 1 = -TOL`` (the certificate's threshold) there.
+
+    Parameters
+    ----------
+    plants : list of Plant
+    gains : Gains
+        ``m_s_ff`` is the starting value.
+    tau : float
+        Delay of the model, s.
+    hi : float
+        Upper end of the search.
+
+    Returns
+    -------
+    float or None
+        The expected boundary of ``m_s_ff``; None when no limit lies below ``hi``.
+    """
+    base = gains.m_s_ff
+    w_lo = 1e-4 * min(gains.w0, 1.0 / tau)
+    w_hi = 64.0 * max(gains.w0, 1.0 / tau)
+    grid = np.union1d(np.logspace(math.log10(w_lo), math.log10(w_hi), 2000), np.arange(1, 8193) * (w_hi / 8192))
+
+    def limit(plant: Plant, w: NDArray[np.float64]) -> NDArray[np.float64]:
+        z11, z12, z21, z22 = TwoPort(plant, gains, tau).z(1j * w)
+        p0, p1 = z12 * z21, z12 * (TwoPort(plant, gains.with_(m_s_ff=base + 1.0), tau).z(1j * w)[2] - z21)
+        a = 2.0 * z11.real * z22.real
+        c = a * a - 2.0 * a * p0.real - p0.imag ** 2             # the form is c - b·x - q·x²
+        b = 2.0 * (a * p1.real + p0.imag * p1.imag)
+        q = p1.imag ** 2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            d = np.sqrt(b * b + 4.0 * q * c)
+            x = np.where(b >= 0, 2.0 * c / (b + d), (d - b) / (2.0 * q))
+        return np.where((a > 0) & (c >= 0) & np.isfinite(x) & (x >= 0), x, np.inf)
+
+    best, at = math.inf, None
+    for plant in plants:
+        xs = limit(plant, grid)
+        j = int(np.argmin(xs))
+        if not math.isfinite(xs[j]):
+            continue
+        w, x = float(grid[j]), float(xs[j])
+        if 0 < j < len(grid) - 1:
+            w, x = bounded_minimum(lambda v: float(limit(plant, np.array([v]))[0]), grid[j - 1], grid[j + 1],
+                                   1e-12 * grid[j + 1])
+        if x < best:
+            best, at = x, (plant, w)
+    if at is None or base + best >= hi:
+        return None
+    plant, w = at
+
+    def excess(x: float) -> float:                        # η - 1 + TOL at that frequency
+        return float(margins(TwoPort(plant, gains.with_(m_s_ff=x), tau), np.array([w]))[2][0]) + TOL
+
+    x0 = base + best
+    dx = 1e-6 * max(abs(x0), 1e-12)
+    e0, e1 = excess(x0), excess(x0 + dx)
+    return x0 - e0 * dx / (e1 - e0) if e1 != e0 and math.isfinite(e0 + e1) else x0
+
+
+def _bisect(ok: Callable[[float], bool], lo: float, hi: float, xtol: float,
+            hint: Callable[[], float | None] | None = None) -> float:
+    """Largest ``x`` in ``[lo, hi]`` with ``ok(x)`` (``ok`` monotone: true below, false above).
+
+    The answer of the plain bisection to ``xtol``.  With a ``hint`` (called once both ends are
+    known; where the boundary is expected, or None) ``ok`` is first asked just below and just
+    above it; a bisection point on the known side of a point already asked is not asked again.
+    The same answer, ``ok`` being monotone: a few calls instead of ~25 when the hint is good, at
+    most two more when it is not.
+    """
     if ok(hi):
         return hi
     if not ok(lo):
         return lo
+    yes, no = lo, hi                      # the largest point known true, the smallest known false
+    guess = hint() if hint is not None else None
+    if guess is not None and lo < guess < hi:
+        eps = 0.25 * xtol * max(1.0, abs(guess))
+        for x in (guess - eps, guess + eps):
+            if yes < x < no:
+                yes, no = (x, no) if ok(x) else (yes, x)
     while hi - lo > xtol * max(1.0, abs(hi)):
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+        if yes < mid < no:
+            yes, no = (mid, no) if ok(mid) else (yes, mid)
+        lo, hi = (mid, hi) if mid <= yes else (lo, mid)
     return lo
 
 
