@@ -33,14 +33,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from synth.certify.checker import certify_box, margins
-from synth.certify.joint import certify_design
+from synth.certify.joint import certify_design, controller_of
 from synth.certify.roots import bounded_minimum
+from synth.certify.sampled import sampled_margins
+from synth.certify.sampled_effective import effective_two_port
 from synth.certify.verdict import TOL
+from synth.model.controller import DiscreteController
 from synth.model.twoport import Gains, Plant, TwoPort
 from synth.spec.problem import Controller
 
 __all__ = ["IM_PEAK", "RE_PEAK", "RuleBounds", "paper_rule", "rule_bounds", "exact_boundary", "delay_model_boundary",
-           "delay_model_comparison", "delay_model_hint"]
+           "delay_model_comparison", "delay_model_hint", "sampled_hint"]
 
 IM_PEAK = 0.6495190528383290
 """max over x >= 0 of 2x/(1+x²)², reached at x = 1/√3 (the paper's 1.3 is 2× this, doubled again)."""
@@ -127,7 +130,9 @@ def exact_boundary(plants: list[Plant], gains: Gains, controller: Controller, na
                    xtol: float = 1e-7) -> float:
     """Largest value of gain ``name`` in ``[lo, hi]`` that :func:`certify_design` certifies, by bisection.
 
-    Returns ``lo`` when even ``lo`` is not certified (the caller checks), ``hi`` when all is.
+    Returns ``lo`` when even ``lo`` is not certified (the caller checks), ``hi`` when all is.  For
+    ``m_s_ff`` the bisection is told where 3c is expected to fail first (:func:`sampled_hint`,
+    :func:`delay_model_hint` without ``rate_hz``): the plain bisection's answer in a few calls.
 
     Parameters
     ----------
@@ -147,8 +152,12 @@ def exact_boundary(plants: list[Plant], gains: Gains, controller: Controller, na
     -------
     float
     """
+    hint = None
+    if name == "m_s_ff":
+        hint = ((lambda: sampled_hint(plants, gains, controller, hi)) if controller.rate_hz is not None
+                else (lambda: delay_model_hint(plants, gains, 0.0, hi)))
     return _bisect(lambda x: certify_design(plants, gains.with_(**{name: x}), controller).absolutely_stable,
-                   lo, hi, xtol)
+                   lo, hi, xtol, hint)
 
 
 def delay_model_boundary(plants: list[Plant], gains: Gains, tau: float, name: str, hi: float, lo: float = 0.0,
@@ -183,13 +192,9 @@ def delay_model_boundary(plants: list[Plant], gains: Gains, tau: float, name: st
 
 
 def delay_model_hint(plants: list[Plant], gains: Gains, tau: float, hi: float) -> float | None:
-    """Where the delay model's 3c is expected to fail first as ``m_s_ff`` grows: a point to ask
+    """Where the delay model's 3c is expected to fail first as ``m_s_ff`` grows from ``gains``'
+    (:func:`_first_limit` on ``Z(jω)`` of :class:`~synth.model.twoport.TwoPort`): a point to ask
     the certificate about, not a verdict.
-
-    ``m_s_ff`` enters ``z21`` alone and linearly, so ``p = z12 z21 = p0 + x p1`` with ``a`` fixed, and
-    at each frequency 3c's form ``a² - 2a Re p - (Im p)²`` is a concave quadratic in ``x`` whose
-    positive root is that frequency's limit.  The smallest limit on a grid, polished between its
-    neighbours, then one secant step onto ``η - 1 = -TOL`` (the certificate's threshold) there.
 
     Parameters
     ----------
@@ -197,7 +202,7 @@ def delay_model_hint(plants: list[Plant], gains: Gains, tau: float, hi: float) -
     gains : Gains
         ``m_s_ff`` is the starting value.
     tau : float
-        Delay of the model, s.
+        Delay of the model, s (0: the continuous controller).
     hi : float
         Upper end of the search.
 
@@ -206,19 +211,77 @@ def delay_model_hint(plants: list[Plant], gains: Gains, tau: float, hi: float) -
     float or None
         The expected boundary of ``m_s_ff``; None when no limit lies below ``hi``.
     """
-    base = gains.m_s_ff
-    w_lo = 1e-4 * min(gains.w0, 1.0 / tau)
-    w_hi = 64.0 * max(gains.w0, 1.0 / tau)
+    scale = max(gains.w0, 1.0 / tau) if tau > 0 else gains.w0
+    w_lo, w_hi = 1e-4 * (min(gains.w0, 1.0 / tau) if tau > 0 else gains.w0), 64.0 * scale
     grid = np.union1d(np.logspace(math.log10(w_lo), math.log10(w_hi), 2000), np.arange(1, 8193) * (w_hi / 8192))
 
+    def parts(plant: Plant, x: float, w: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.complex128]]:
+        z11, z12, z21, z22 = TwoPort(plant, gains.with_(m_s_ff=x), tau).z(1j * w)
+        return 2.0 * z11.real * z22.real, z12 * z21
+
+    def excess(plant: Plant, x: float, w: float) -> float:
+        return float(margins(TwoPort(plant, gains.with_(m_s_ff=x), tau), np.array([w]))[2][0]) + TOL
+
+    return _first_limit(plants, parts, excess, grid, gains.m_s_ff, hi)
+
+
+def sampled_hint(plants: list[Plant], gains: Gains, controller: Controller, hi: float) -> float | None:
+    """:func:`delay_model_hint` for the exact sampled-data criterion: the same quadratic on the
+    effective discrete two-port (:func:`~synth.certify.sampled_effective.effective_two_port`, where
+    ``m_s_ff`` enters ``K21`` alone and linearly), over ``θ ∈ (0, π]``.
+
+    Parameters
+    ----------
+    plants : list of Plant
+        Only their ``(b_m, b_s)`` pairs matter.
+    gains : Gains
+    controller : Controller
+        With ``rate_hz``.
+    hi : float
+        Upper end of the search.
+
+    Returns
+    -------
+    float or None
+    """
+    theta0 = min(gains.w0 / float(controller.rate_hz), 1.0)
+    grid = np.union1d(np.logspace(math.log10(1e-4 * theta0), math.log10(math.pi), 2000),
+                      np.arange(1, 4097) * (math.pi / 4096))
+    ctrls: dict[float, DiscreteController] = {}
+
+    def ctrl(x: float) -> DiscreteController:
+        if x not in ctrls:
+            ctrls[x] = controller_of(gains.with_(m_s_ff=x), controller)  # type: ignore[assignment]
+        return ctrls[x]
+
+    def parts(plant: Plant, x: float, th: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.complex128]]:
+        z11, z22, p, _ = effective_two_port(ctrl(x), plant.b_m, plant.b_s, th)
+        return 2.0 * z11.real * z22.real, p
+
+    def excess(plant: Plant, x: float, th: float) -> float:
+        return float(sampled_margins(ctrl(x), plant.b_m, plant.b_s, np.array([th]))[3][0]) + TOL
+
+    corners = list({(p.b_m, p.b_s): p for p in plants}.values())
+    return _first_limit(corners, parts, excess, grid, gains.m_s_ff, hi)
+
+
+def _first_limit(plants: list[Plant], parts: Callable[..., Any], excess: Callable[[Plant, float, float], float],
+                 grid: NDArray[np.float64], base: float, hi: float) -> float | None:
+    """The smallest ``m_s_ff >= base`` where 3c fails at some frequency, expected.
+
+    ``m_s_ff`` enters ``z21`` alone and linearly, so ``p = z12 z21 = p0 + x p1`` with ``a`` fixed
+    (``parts(plant, x, w) -> (a, p)``), and at each frequency 3c's form ``a² - 2a Re p - (Im p)²``
+    is a concave quadratic in ``x`` whose positive root is that frequency's limit.  The smallest
+    limit on ``grid``, polished between its neighbours, then one secant step onto the
+    certificate's threshold ``η - 1 = -TOL`` there (``excess(plant, x, w)``: ``η - 1 + TOL``).
+    """
     def limit(plant: Plant, w: NDArray[np.float64]) -> NDArray[np.float64]:
-        z11, z12, z21, z22 = TwoPort(plant, gains, tau).z(1j * w)
-        p0, p1 = z12 * z21, z12 * (TwoPort(plant, gains.with_(m_s_ff=base + 1.0), tau).z(1j * w)[2] - z21)
-        a = 2.0 * z11.real * z22.real
+        a, p0 = parts(plant, base, w)
+        p1 = parts(plant, base + 1.0, w)[1] - p0
         c = a * a - 2.0 * a * p0.real - p0.imag ** 2             # the form is c - b·x - q·x²
         b = 2.0 * (a * p1.real + p0.imag * p1.imag)
         q = p1.imag ** 2
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             d = np.sqrt(b * b + 4.0 * q * c)
             x = np.where(b >= 0, 2.0 * c / (b + d), (d - b) / (2.0 * q))
         return np.where((a > 0) & (c >= 0) & np.isfinite(x) & (x >= 0), x, np.inf)
@@ -232,19 +295,15 @@ def delay_model_hint(plants: list[Plant], gains: Gains, tau: float, hi: float) -
         w, x = float(grid[j]), float(xs[j])
         if 0 < j < len(grid) - 1:
             w, x = bounded_minimum(lambda v: float(limit(plant, np.array([v]))[0]), grid[j - 1], grid[j + 1],
-                                   1e-12 * grid[j + 1])
+                                   1e-8 * grid[j + 1])
         if x < best:
             best, at = x, (plant, w)
     if at is None or base + best >= hi:
         return None
     plant, w = at
-
-    def excess(x: float) -> float:                        # η - 1 + TOL at that frequency
-        return float(margins(TwoPort(plant, gains.with_(m_s_ff=x), tau), np.array([w]))[2][0]) + TOL
-
     x0 = base + best
     dx = 1e-6 * max(abs(x0), 1e-12)
-    e0, e1 = excess(x0), excess(x0 + dx)
+    e0, e1 = excess(plant, x0, w), excess(plant, x0 + dx, w)
     return x0 - e0 * dx / (e1 - e0) if e1 != e0 and math.isfinite(e0 + e1) else x0
 
 

@@ -7,12 +7,36 @@ what is allowed.
 Modules: :mod:`~synth.spec.fields` (the strict field conventions and error sentences),
 :mod:`~synth.spec.problem` (the problem schema), :mod:`~synth.spec.load` (reading a problem),
 :mod:`~synth.spec.scenario` (time-domain scenarios), :mod:`~synth.spec.sweep` (sweep files).
+The names below are imported from their module on first use, so reading a problem does not
+build the scenario and sweep schemas (``solve --no-simulate`` needs neither).
 """
 
-from synth.spec.load import load_problem
-from synth.spec.problem import GAIN_NAMES, Joint, Problem, gain_bounds
-from synth.spec.scenario import ScenarioSpec, parse_scenario
-from synth.spec.sweep import Sweep, load_sweep
+from __future__ import annotations
+
+import importlib
+from typing import Any
 
 __all__ = ["GAIN_NAMES", "Joint", "Problem", "gain_bounds", "load_problem", "ScenarioSpec", "parse_scenario",
            "Sweep", "load_sweep"]
+
+_HOME = {"GAIN_NAMES": "problem", "Joint": "problem", "Problem": "problem", "gain_bounds": "problem",
+         "load_problem": "load", "ScenarioSpec": "scenario", "parse_scenario": "scenario",
+         "Sweep": "sweep", "load_sweep": "sweep"}
+
+
+def __getattr__(name: str) -> Any:
+    """One of :data:`__all__`, imported from its module on first use.
+
+    Parameters
+    ----------
+    name : str
+
+    Returns
+    -------
+    Any
+    """
+    if name not in _HOME:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{_HOME[name]}"), name)
+    globals()[name] = value
+    return value
