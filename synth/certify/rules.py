@@ -323,7 +323,7 @@ def _bisect(ok: Callable[[float], bool], lo: float, hi: float, xtol: float,
         return lo
     yes, no = lo, hi                      # the largest point known true, the smallest known false
     guess = hint() if hint is not None else None
-    if guess is not None and lo < guess < hi:
+    if guess is not None and math.isfinite(guess):
         eps = 0.25 * xtol * max(1.0, abs(guess))
         for x in (guess - eps, guess + eps):
             if yes < x < no:
