@@ -274,6 +274,8 @@ def _first_limit(plants: list[Plant], parts: Callable[..., Any], excess: Callabl
     is a concave quadratic in ``x`` whose positive root is that frequency's limit.  The smallest
     limit on ``grid``, polished between its neighbours, then one secant step onto the
     certificate's threshold ``η - 1 = -TOL`` there (``excess(plant, x, w)``: ``η - 1 + TOL``).
+    None when 3c already fails at ``base`` somewhere (the certificate will say so at once) or no
+    limit lies below ``hi``.
     """
     def limit(plant: Plant, w: NDArray[np.float64]) -> NDArray[np.float64]:
         a, p0 = parts(plant, base, w)
@@ -284,7 +286,8 @@ def _first_limit(plants: list[Plant], parts: Callable[..., Any], excess: Callabl
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             d = np.sqrt(b * b + 4.0 * q * c)
             x = np.where(b >= 0, 2.0 * c / (b + d), (d - b) / (2.0 * q))
-        return np.where((a > 0) & (c >= 0) & np.isfinite(x) & (x >= 0), x, np.inf)
+        fails = (a <= 0) | (c < -1e-6 * (a * a + 2.0 * a * np.abs(p0.real)))     # at base already
+        return np.where(fails, 0.0, np.where((c >= 0) & np.isfinite(x) & (x >= 0), x, np.inf))
 
     best, at = math.inf, None
     for plant in plants:
@@ -298,7 +301,7 @@ def _first_limit(plants: list[Plant], parts: Callable[..., Any], excess: Callabl
                                    1e-8 * grid[j + 1])
         if x < best:
             best, at = x, (plant, w)
-    if at is None or base + best >= hi:
+    if at is None or best <= 0.0 or base + best >= hi:
         return None
     plant, w = at
     x0 = base + best
@@ -311,28 +314,37 @@ def _bisect(ok: Callable[[float], bool], lo: float, hi: float, xtol: float,
             hint: Callable[[], float | None] | None = None) -> float:
     """Largest ``x`` in ``[lo, hi]`` with ``ok(x)`` (``ok`` monotone: true below, false above).
 
-    The answer of the plain bisection to ``xtol``.  With a ``hint`` (called once both ends are
-    known; where the boundary is expected, or None) ``ok`` is first asked just below and just
-    above it; a bisection point on the known side of a point already asked is not asked again.
-    The same answer, ``ok`` being monotone: a few calls instead of ~25 when the hint is good, at
-    most two more when it is not.
+    The answer of the plain bisection to ``xtol`` (``hi`` when ``ok(hi)``, ``lo`` unless ``ok(lo)``,
+    else every midpoint asked).  A ``hint`` (where the boundary is expected, or None) has ``ok``
+    asked just below and just above it first, and no point is asked whose answer follows, ``ok``
+    being monotone, from one already known: the same answer from a few calls instead of ~27 when
+    the hint is good, at most two more when it is not.
     """
-    if ok(hi):
-        return hi
-    if not ok(lo):
-        return lo
-    yes, no = lo, hi                      # the largest point known true, the smallest known false
+    yes, no = -math.inf, math.inf         # the largest point known true, the smallest known false
+
+    def ask(x: float) -> bool:
+        nonlocal yes, no
+        if x <= yes or x >= no:
+            return x <= yes
+        if ok(x):
+            yes = x
+            return True
+        no = x
+        return False
+
     guess = hint() if hint is not None else None
     if guess is not None and math.isfinite(guess):
         eps = 0.25 * xtol * max(1.0, abs(guess))
         for x in (guess - eps, guess + eps):
-            if yes < x < no:
-                yes, no = (x, no) if ok(x) else (yes, x)
+            if lo < x < hi:
+                ask(x)
+    if ask(hi):
+        return hi
+    if not ask(lo):
+        return lo
     while hi - lo > xtol * max(1.0, abs(hi)):
         mid = 0.5 * (lo + hi)
-        if yes < mid < no:
-            yes, no = (mid, no) if ok(mid) else (yes, mid)
-        lo, hi = (mid, hi) if mid <= yes else (lo, mid)
+        lo, hi = (mid, hi) if ask(mid) else (lo, mid)
     return lo
 
 
