@@ -3,12 +3,15 @@
 For problems/davinci_psm.yaml and a continuous 4-gain problem (k, w0, m_s_ff, b_s_ff free,
 3 environments; master 0.2 kg / 5 N·s/m, slave 1 kg / 25 N·s/m), in one process:
 
-* imports (first import of each stage, so cold: numpy/scipy, CasADi, the simulator, the report);
+* imports (first import of each stage, so cold: numpy, the spec, the pipeline — and how many scipy
+  modules it pulled in: none since the certificates stopped importing scipy — then scipy, CasADi,
+  the simulator, the report);
 * a **cold** solve (``optimize_joint(joint, cache={})``: the NLP is compiled in the call) broken
   into the optimizer's own phases (the ``timings`` dict it fills: build, screen, nlp, exchange,
   report), then the pipeline's extras timed here around the same calls :func:`synth.pipeline.solve_joint`
-  makes (certificate, baselines, rule bounds, delay-model comparison), the time-domain
-  simulation and the three report formats;
+  makes (certificate, baselines, rule bounds and the delay-model comparison — each beside the plain
+  bisection it replaced, with the certificate calls of both and whether the answers are equal —
+  margins, all design details), the time-domain simulation and the three report formats;
 * a **warm** solve (compiled problems reused, as a sweep's worker does) and a **warm-started**
   one (``start=`` the cold design, as a sweep's neighbouring point gives it).
 
@@ -20,6 +23,7 @@ from __future__ import annotations
 
 import os
 import statistics
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -59,20 +63,84 @@ def _cpu(fn: Any, *args: Any, **kw: Any) -> tuple[float, float, Any]:
 
 def _imports() -> dict[str, float]:
     out = {}
-    for mod in ("numpy", "scipy.linalg", "synth.spec.load", "synth.certify.joint", "scipy.signal", "casadi",
-                "synth.optimize.search", "synth.pipeline", "synth.sim.experiments", "matplotlib.figure", "synth.report"):
+    for mod in ("numpy", "synth.spec.load", "synth.certify.joint", "synth.pipeline"):
+        out[mod] = _timed(__import__, mod)[0]
+    out["scipy modules loaded by then (count)"] = float(len([m for m in sys.modules
+                                                             if m == "scipy" or m.startswith("scipy.")]))
+    for mod in ("scipy.linalg", "scipy.signal", "casadi", "synth.optimize.search", "synth.sim.experiments",
+                "matplotlib.figure", "synth.report"):
         out[mod] = _timed(__import__, mod)[0]
     return out
 
 
+def _plain_bisect(ok: Any, lo: float, hi: float, xtol: float = 1e-7) -> float:
+    """The bisection before the hint (every midpoint asked): the baseline of the rule-bound rows."""
+    if ok(hi):
+        return hi
+    if not ok(lo):
+        return lo
+    while hi - lo > xtol * max(1.0, abs(hi)):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return lo
+
+
+def _boundaries(least: list[Any], g: Any, ctl: Any) -> None:
+    """Rule bounds and the delay-model comparison as solve_joint computes them (hinted bisection)
+    beside the plain bisection on the same certificate, with the certificate calls of each."""
+    import synth.certify.rules as rules
+    from synth.certify.checker import certify_box
+    from synth.certify.joint import certify_design
+
+    hi = 4 * max(min(p.m_s for p in least), 1e-6)
+    calls = {"n": 0}
+    cd, cb = rules.certify_design, rules.certify_box
+
+    def counted(fn: Any) -> Any:
+        def inner(*a: Any, **k: Any) -> Any:
+            calls["n"] += 1
+            return fn(*a, **k)
+        return inner
+
+    rules.certify_design, rules.certify_box = counted(cd), counted(cb)
+    try:
+        w, c, rb = _cpu(rules.rule_bounds, least, g.k, g.w0, ctl)
+        _row("rule bounds (hinted bisection, as solve_joint)", w, f"{calls['n']} certificates", cpu=c)
+        calls["n"] = 0
+        w, c, cmp_ = _cpu(rules.delay_model_comparison, least, ctl, g.k, g.w0, rb.exact)
+        if cmp_ is not None:
+            _row("delay-model comparison (hinted bisection)", w, f"{calls['n']} certificates", cpu=c)
+    finally:
+        rules.certify_design, rules.certify_box = cd, cb
+    ref = g.__class__(k=g.k, w0=g.w0)
+    n = {"n": 0}
+
+    def ok_exact(x: float) -> bool:
+        n["n"] += 1
+        return certify_design(least, ref.with_(m_s_ff=x), ctl).absolutely_stable
+
+    w, c, plain = _cpu(_plain_bisect, ok_exact, 0.0, hi)
+    _row("  exact boundary, plain bisection (before)", w, f"{n['n']} certificates; same answer: "
+         f"{plain == rb.exact}", cpu=c)
+    if cmp_ is not None:
+        n["n"] = 0
+
+        def ok_model(x: float) -> bool:
+            n["n"] += 1
+            return certify_box(least, ref.with_(m_s_ff=x), ctl.tau).absolutely_stable
+
+        w, c, plain = _cpu(_plain_bisect, ok_model, 0.0, hi)
+        _row("  delay-model boundary, plain bisection (before)", w, f"{n['n']} certificates; same answer: "
+             f"{plain == cmp_['m_s_ff_delay_model_kg']}", cpu=c)
+
+
 def _row(label: str, seconds: float, note: str = "", cpu: float | None = None) -> None:
     c = f"{cpu:8.3f} s cpu" if cpu is not None else " " * 14
-    print(f"  {label:<44} {seconds:8.3f} s {c}  {note}")
+    print(f"  {label:<50} {seconds:8.3f} s {c}  {note}")
 
 
 def _profile(problem: Any, joint: Any, source: Path) -> None:
     from synth.certify.joint import certify_design
-    from synth.certify.rules import delay_model_comparison, rule_bounds
     from synth.model.twoport import plants
     from synth.optimize.search import optimize_joint
     import synth.pipeline as pipeline
@@ -95,14 +163,15 @@ def _profile(problem: Any, joint: Any, source: Path) -> None:
     _row("certificate (certify_design)", w, cpu=c)
     w, c, _ = _cpu(pipeline.baseline_designs, joint, box, g)
     _row("baselines (2 designs certified)", w, cpu=c)
-    from synth.model.twoport import least_damped as least
-    for label, plist in (("whole box", box), ("least-damped corner, as solve_joint", least(box) if least else None)):
-        if plist is None:
-            continue
-        w, c, rules = _cpu(rule_bounds, plist, g.k, g.w0, ctl)
-        _row(f"rule bounds ({label})", w, cpu=c)
-        w, c, _ = _cpu(delay_model_comparison, plist, ctl, g.k, g.w0, rules.__dict__["exact"])
-        _row(f"delay-model comparison ({label})", w, cpu=c)
+    from synth.certify.margins import design_margins
+    from synth.design_details import design_details
+    from synth.model.twoport import least_damped
+
+    _boundaries(least_damped(box), g, ctl)
+    w, c, _ = _cpu(design_margins, joint, g)
+    _row("margins (design_margins)", w, cpu=c)
+    w, c, _ = _cpu(design_details, joint, box, g, True)
+    _row("design details (all of the above, as solve_joint)", w, cpu=c)
     w, c, _ = _cpu(verification_metrics, problem, joint, g)
     _row("simulation (verification_metrics)", w, cpu=c)
     w, c, result = _cpu(pipeline.solve_joint, problem, joint, "optimize", False, cache={})
@@ -138,7 +207,10 @@ def main() -> None:
     imports = _imports()
     print("imports (cold, in this order):")
     for mod, t in imports.items():
-        _row(mod, t)
+        if mod.startswith("scipy modules"):
+            print(f"  {mod:<50} {int(t):8d}    (the solve path stops here)")
+        else:
+            _row(mod, t)
     import yaml
 
     with tempfile.TemporaryDirectory() as tmp:
