@@ -18,6 +18,7 @@ from synth.certify.delays import certify_joint
 from synth.certify.joint import controller_of
 from synth.certify.margins import design_margins
 from synth.certify.rules import delay_model_comparison, paper_rule, rule_bounds
+from synth.certify.verdict import Verdict
 from synth.model.objective import objective
 from synth.model.twoport import Gains, Plant, least_damped
 from synth.result import Baseline
@@ -48,7 +49,8 @@ class DesignDetails:
     margins: dict[str, Any] | None
 
 
-def design_details(joint: Joint, corner_plants: list[Plant], ref: Gains, verified: bool) -> DesignDetails:
+def design_details(joint: Joint, corner_plants: list[Plant], ref: Gains, verified: bool,
+                   known: tuple[float, Verdict] | None = None) -> DesignDetails:
     """Baselines, rule limits, delay-model comparison and (when ``verified``) margins of ``ref``.
 
     Parameters
@@ -61,13 +63,17 @@ def design_details(joint: Joint, corner_plants: list[Plant], ref: Gains, verifie
         ``k``, ``w0`` and ``b_c``.
     verified : bool
         The checker certified ``ref``: only then are its margins computed.
+    known : (float, Verdict), optional
+        ``ref``'s objective over the box and its verdict (:func:`synth.certify.delays.certify_joint`)
+        when the caller has them: a baseline equal to ``ref`` (no feed-forward, when the design has
+        none) reuses them instead of computing the same numbers again.
 
     Returns
     -------
     DesignDetails
     """
     ctl = joint.controller
-    baselines = baseline_designs(joint, corner_plants, ref)
+    baselines = baseline_designs(joint, corner_plants, ref, known)
     least = least_damped(corner_plants)    # the same numbers as the whole box, at 1/16 of the bisection cost
     rules = rule_bounds(least, ref.k, ref.w0, ctl).__dict__
     comparison = delay_model_comparison(least, ctl, ref.k, ref.w0, rules["exact"])
@@ -91,7 +97,8 @@ def paper_rules_design(corner_plants: list[Plant], ref: Gains) -> Gains:
     return Gains(k=ref.k, w0=ref.w0, m_s_ff=paper_rule(worst, ref.k, ref.w0), b_c=ref.b_c)
 
 
-def baseline_designs(joint: Joint, corner_plants: list[Plant], ref: Gains) -> tuple[Baseline, ...]:
+def baseline_designs(joint: Joint, corner_plants: list[Plant], ref: Gains,
+                     known: tuple[float, Verdict] | None = None) -> tuple[Baseline, ...]:
     """The two baselines a design is compared with, at its ``k``, ``w0`` and ``b_c``.
 
     ``paper_rules`` (rule (14) at the least-damped corner) and ``no_feedforward``, each with its
@@ -104,6 +111,8 @@ def baseline_designs(joint: Joint, corner_plants: list[Plant], ref: Gains) -> tu
         The corners of the robot box.
     ref : Gains
         The design whose ``k``, ``w0`` and ``b_c`` the baselines share.
+    known : (float, Verdict), optional
+        ``ref``'s objective and verdict, reused by a baseline whose gains equal ``ref``.
 
     Returns
     -------
@@ -111,8 +120,13 @@ def baseline_designs(joint: Joint, corner_plants: list[Plant], ref: Gains) -> tu
     """
     designs = {"paper_rules": paper_rules_design(corner_plants, ref),
                "no_feedforward": Gains(k=ref.k, w0=ref.w0, b_c=ref.b_c)}
-    return tuple(Baseline(name, g, objective(joint, g, corner_plants), certify_joint(joint, g, corner_plants)[0])
-                 for name, g in designs.items())
+
+    def scored(g: Gains) -> tuple[float, Verdict]:
+        if known is not None and g == ref:
+            return known
+        return objective(joint, g, corner_plants), certify_joint(joint, g, corner_plants)[0]
+
+    return tuple(Baseline(name, g, *scored(g)) for name, g in designs.items())
 
 
 def discrete_json(gains: Gains, joint: Joint) -> dict[str, Any] | None:

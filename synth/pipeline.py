@@ -286,12 +286,14 @@ def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = Tr
         from synth.sim.experiments import verification_metrics
 
         sim = verification_metrics(problem, joint, gains)  # type: ignore[arg-type]
-    extra = design_details(joint, corner_plants, ref, verified) if details else None
+    score = objective(joint, gains, corner_plants) if verified else math.nan    # type: ignore[arg-type]
+    known = (score, verdict) if verified and verdict is not None else None      # a baseline equal to the design
+    extra = design_details(joint, corner_plants, ref, verified, known) if details else None
     m_s = nominal_plant(joint).m_s
     return JointResult(
         name=joint.name, status=status,
         gains=gains if verified else None,
-        objective=objective(joint, gains, corner_plants) if verified else math.nan,
+        objective=score,
         metric=joint.objective.metric,  # type: ignore[union-attr]
         inertia_cancellation=(gains.m_s_ff / m_s if m_s > 0 else math.nan) if verified else math.nan,  # type: ignore[union-attr]
         verdict=verdict, plant=joint.robot.model_dump(include={"master", "slave"}),
