@@ -73,18 +73,6 @@ def _imports() -> dict[str, float]:
     return out
 
 
-def _plain_bisect(ok: Any, lo: float, hi: float, xtol: float = 1e-7) -> float:
-    """The bisection before the hint (every midpoint asked): the baseline of the rule-bound rows."""
-    if ok(hi):
-        return hi
-    if not ok(lo):
-        return lo
-    while hi - lo > xtol * max(1.0, abs(hi)):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
-    return lo
-
-
 def _boundaries(least: list[Any], g: Any, ctl: Any) -> None:
     """Rule bounds and the delay-model comparison as solve_joint computes them (hinted bisection)
     beside the plain bisection on the same certificate, with the certificate calls of each."""
@@ -119,7 +107,7 @@ def _boundaries(least: list[Any], g: Any, ctl: Any) -> None:
         n["n"] += 1
         return certify_design(least, ref.with_(m_s_ff=x), ctl).absolutely_stable
 
-    w, c, plain = _cpu(_plain_bisect, ok_exact, 0.0, hi)
+    w, c, plain = _cpu(rules._bisect, ok_exact, 0.0, hi, 1e-7)   # no hint: the plain bisection
     _row("  exact boundary, plain bisection (before)", w, f"{n['n']} certificates; same answer: "
          f"{plain == rb.exact}", cpu=c)
     if cmp_ is not None:
@@ -129,7 +117,7 @@ def _boundaries(least: list[Any], g: Any, ctl: Any) -> None:
             n["n"] += 1
             return certify_box(least, ref.with_(m_s_ff=x), ctl.tau).absolutely_stable
 
-        w, c, plain = _cpu(_plain_bisect, ok_model, 0.0, hi)
+        w, c, plain = _cpu(rules._bisect, ok_model, 0.0, hi, 1e-7)
         _row("  delay-model boundary, plain bisection (before)", w, f"{n['n']} certificates; same answer: "
              f"{plain == cmp_['m_s_ff_delay_model_kg']}", cpu=c)
 

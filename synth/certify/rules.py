@@ -315,7 +315,7 @@ def _bisect(ok: Callable[[float], bool], lo: float, hi: float, xtol: float,
     """Largest ``x`` in ``[lo, hi]`` with ``ok(x)`` (``ok`` monotone: true below, false above).
 
     The answer of the plain bisection to ``xtol`` (``hi`` when ``ok(hi)``, ``lo`` unless ``ok(lo)``,
-    else every midpoint asked).  A ``hint`` (where the boundary is expected, or None) has ``ok``
+    else every midpoint asked: what it does without a hint).  A ``hint`` (where the boundary is expected, or None) has ``ok``
     asked just below and just above it first, and no point is asked whose answer follows, ``ok``
     being monotone, from one already known: the same answer from a few calls instead of ~27 when
     the hint is good, at most two more when it is not.
