@@ -198,7 +198,7 @@ class NlpProblem:
         head = ca.SX(0, 1) if self.delayed else ca.vertcat(*[r for c in range(ns) for r in stab_rows(ca.SX(1.0), 1, c)[:2]])
         tail = self._noise(ca, g, syms["noise"]) if data.noise is not None else ca.SX(0, 1)
         rest, rest_jac, rest_hess, n_rest = stability_pieces(ca, (y, par), chunk_rows, head, tail, at, n_omega)
-        layout = band_layout(nb, ne)
+        layout = band_layout(nb, ne, nc)
         pieces = Pieces(*objective_pieces(ca, (y, par, cc), chunk_err, layout, at, int(par.numel()), ne, nb, worst_metric),
                         rest, rest_jac, rest_hess, n_rest)
         n_noise = int(tail.numel())

@@ -21,11 +21,18 @@ from typing import Any, Callable
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["BAND_CHUNK", "SLOT_CHUNK", "BandLayout", "Pieces", "band_layout", "objective_pieces", "slots",
+__all__ = ["BAND_CHUNK", "BAND_CHUNK_FEW", "FEW_CORNERS", "SLOT_CHUNK", "BandLayout", "Pieces", "band_layout", "objective_pieces", "slots",
            "stability_pieces"]
 
 BAND_CHUNK = 50
-"""Most band points of one environment in one objective chunk."""
+"""Most band points of one environment in one objective chunk of a robust box (many corners:
+the map's per-chunk overhead is paid corners × chunks times per evaluation)."""
+
+BAND_CHUNK_FEW = 10
+"""The same for :data:`FEW_CORNERS` corners or fewer, where the build dominates the solve
+(paper_example: 0.05 s to compile instead of 0.095 s, the same time per iteration)."""
+
+FEW_CORNERS = 2
 
 SLOT_CHUNK = 32
 """Constraint slots per stability chunk (a compiled problem's slot count is a multiple of it)."""
@@ -74,19 +81,21 @@ class BandLayout:
     row_of_err: NDArray[np.int64]
 
 
-def band_layout(nb: int, ne: int) -> BandLayout:
+def band_layout(nb: int, ne: int, corners: int = FEW_CORNERS + 1) -> BandLayout:
     """The chunks of ``ne`` environments' ``nb`` band points.
 
     Parameters
     ----------
     nb, ne : int
         Band points and environments.
+    corners : int
+        Robot corners the objective is mapped over (:data:`BAND_CHUNK` or :data:`BAND_CHUNK_FEW`).
 
     Returns
     -------
     BandLayout
     """
-    per_env = max(1, math.ceil(nb / BAND_CHUNK))
+    per_env = max(1, math.ceil(nb / (BAND_CHUNK if corners > FEW_CORNERS else BAND_CHUNK_FEW)))
     length = math.ceil(nb / per_env)
     b = np.arange(per_env * length).reshape(per_env, length).T        # (length, per_env)
     valid = (b < nb).astype(float)

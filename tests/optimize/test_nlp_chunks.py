@@ -5,13 +5,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from synth.optimize.nlp_chunks import BAND_CHUNK, SLOT_CHUNK, band_layout, slots
+from synth.optimize.nlp_chunks import BAND_CHUNK, BAND_CHUNK_FEW, FEW_CORNERS, SLOT_CHUNK, band_layout, slots
 
 
-@pytest.mark.parametrize("nb,ne", [(1, 1), (7, 3), (BAND_CHUNK, 2), (BAND_CHUNK + 1, 3), (2 * BAND_CHUNK + 3, 1), (120, 4)])
-def test_every_band_point_of_every_environment_sits_once_in_the_chunks(nb: int, ne: int) -> None:
-    lay = band_layout(nb, ne)
-    assert lay.length <= BAND_CHUNK and lay.per_env * lay.length >= nb
+@pytest.mark.parametrize("corners", [1, 16])
+@pytest.mark.parametrize("nb,ne", [(1, 1), (7, 3), (BAND_CHUNK, 2), (BAND_CHUNK + 1, 3), (2 * BAND_CHUNK + 3, 1), (120, 4),
+                                   (BAND_CHUNK_FEW + 1, 2)])
+def test_every_band_point_of_every_environment_sits_once_in_the_chunks(nb: int, ne: int, corners: int) -> None:
+    lay = band_layout(nb, ne, corners)
+    most = BAND_CHUNK if corners > FEW_CORNERS else BAND_CHUNK_FEW
+    assert lay.length <= most and lay.per_env * lay.length >= nb
     assert lay.band_index.shape == lay.valid.shape == (lay.length, lay.per_env * ne)
     flat_band = lay.band_index.ravel(order="F")
     flat_env = np.repeat(lay.env_index, lay.length)
