@@ -24,6 +24,12 @@ from typing import Any, Callable
 
 __all__ = ["COMMANDS", "EXIT_INPUT", "EXIT_INTERRUPTED", "EXIT_NO_DESIGN", "EXIT_OK", "EXIT_UNSTABLE", "build_parser", "main"]
 
+# synth's arrays are small (a few hundred frequencies): a BLAS thread pool only spins.  One
+# thread per process, unless the user asked for more (solve on davinci_psm: 0.99 -> 0.80 s CPU;
+# sweep workers and the report's forked child each get one thread, not a pool per process).
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
 EXIT_OK, EXIT_UNSTABLE, EXIT_INPUT, EXIT_NO_DESIGN = 0, 1, 2, 3
 EXIT_INTERRUPTED = 130
 
