@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any
 from rich.console import Console
 from rich.table import Table
 
-from synth.units import mm, percent, percent_of, to_display, unit
+from synth.units import mm, number, percent, percent_of, to_display, unit
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -211,7 +211,7 @@ def sensitivity_tables(result: "DesignResult") -> None:
             t.add_column(col, justify=just)  # type: ignore[arg-type]
         for e in j.sensitivity:
             no = e["objective"] is None
-            t.add_row(e["parameter"], (f"{e['value']:.6g}" if isinstance(e["value"], float) else str(e["value"])), "no design" if no else f"{e['objective']:.4g}",
+            t.add_row(e["parameter"], number(e["value"], 6), "no design" if no else f"{e['objective']:.4g}",
                       "" if no else f"{e['change_percent']:+.1f} %",
                       "" if no else f"{percent(e['inertia_cancellation']):.0f} %")
         con.print(t)

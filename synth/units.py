@@ -32,7 +32,7 @@ if TYPE_CHECKING:
 else:
     Value = Any
 
-__all__ = ["DISPLAY", "DisplayUnit", "hz", "label", "mm", "ms", "n_per_cm", "percent", "percent_of", "to_display",
+__all__ = ["DISPLAY", "DisplayUnit", "number", "hz", "label", "mm", "ms", "n_per_cm", "percent", "percent_of", "to_display",
            "unit"]
 
 
@@ -244,3 +244,27 @@ def percent_of(value: Value, reference: float) -> Value:
         %.
     """
     return 100 * value / reference
+
+
+def number(x: Any, digits: int = 4) -> str:
+    """A value for a table cell: ``digits`` significant digits, a list element by element, ``—`` for None.
+
+    Parameters
+    ----------
+    x : float, int, list, None or other
+        A number, a range ``[lo, hi]`` (e.g. a damping range of the sensitivity table), None.
+    digits : int
+        Significant digits.
+
+    Returns
+    -------
+    str
+        ``"0.45"``, ``"[0.45, 0.6]"``, ``"—"``; anything else as ``str(x)``.
+    """
+    if x is None:
+        return "—"
+    if isinstance(x, (list, tuple)):
+        return "[" + ", ".join(number(v, digits) for v in x) + "]"
+    if isinstance(x, (int, float)) and not isinstance(x, bool):
+        return f"{x:.{digits}g}"
+    return str(x)

@@ -24,3 +24,11 @@ def test_display_units() -> None:
     np.testing.assert_array_equal(units.mm(np.array([0.001, 0.002])), [1.0, 2.0])
     with pytest.raises(ValueError, match="unknown quantity"):
         units.unit("speed")
+
+
+def test_number_rounds_a_range_element_by_element() -> None:
+    from synth.units import number
+
+    assert number([0.44999999999999996, 0.6000000000000001], 6) == "[0.45, 0.6]"   # a damping range ×1.5
+    assert number(4000.0, 6) == "4000" and number(1234.5678) == "1235"
+    assert number(None) == "—" and number("dahl") == "dahl"

@@ -25,16 +25,6 @@ MARGINS_HEADING = "these gains stay absolutely stable while …"
 Block = tuple[Any, ...]
 
 
-def _fmt(x: Any, digits: int = 4) -> str:
-    if x is None:
-        return "—"
-    if isinstance(x, list):
-        return "[" + ", ".join(_fmt(v, digits) for v in x) + "]"
-    if isinstance(x, (int, float)):
-        return f"{x:.{digits}g}"
-    return str(x)
-
-
 def _signed(pct: float) -> str:
     return f"−{abs(pct):.1f}" if pct < 0 else f"+{pct:.1f}"
 
@@ -64,17 +54,17 @@ def margins_blocks(d: dict[str, Any]) -> list[Block]:
     for arm in ("master", "slave"):
         lo, pct, nom = m.get(f"{arm}_damping_min"), m.get(f"{arm}_damping_percent"), m.get(f"{arm}_damping_nominal")
         if lo is not None:
-            rows.append([f"{arm} damping", f"≥ {_fmt(lo)} N·s/m",
-                         f"{_signed(pct)} % of nominal ({_fmt(nom)} N·s/m)" if pct is not None else "—"])
+            rows.append([f"{arm} damping", f"≥ {units.number(lo)} N·s/m",
+                         f"{_signed(pct)} % of nominal ({units.number(nom)} N·s/m)" if pct is not None else "—"])
     n = m.get("extra_delay_samples")
     if n is not None:
         cap = "≥ " if n >= DELAY_CAP else ""
-        delay_ms = _fmt(units.ms(m.get("extra_delay_s") or 0.0))
+        delay_ms = units.number(units.ms(m.get("extra_delay_s") or 0.0))
         rows.append(["extra delay", f"{cap}{n} sample{'s' if n != 1 else ''} (= {delay_ms} ms)",
                      "beyond controller.delay_s and robot.uncertainty.delay_samples"])
     for name, f in (m.get("gain_factors") or {}).items():
         at_cap = f >= FACTOR_CAP
-        rows.append([f"gain {name}", f"up to × {_fmt(f)}",
+        rows.append([f"gain {name}", f"up to × {units.number(f)}",
                      "at least: the search stops at this cap" if at_cap else "times its value in the design"])
     return [("h", 3, MARGINS_HEADING, None),
             ("table", ["margin", "stays certified while", "relative to the design"], rows,
@@ -110,12 +100,12 @@ def robustness_blocks(d: dict[str, Any], figure: Figure | None = None) -> list[B
         out.append(("p", "Each row re-solves the problem with one change (not a linearisation): more damping on "
                          "an arm, a faster loop, or a bound the design sits on relaxed. Best first; a negative "
                          "change is a better (lower) objective."))
-        rows = [[e["parameter"], _fmt(e["value"]), _fmt(e["objective"]),
+        rows = [[e["parameter"], units.number(e["value"]), units.number(e["objective"]),
                  "—" if e.get("change_percent") is None else f"{e['change_percent']:+.1f} %",
                  "—" if e.get("inertia_cancellation") is None else f"{100 * e['inertia_cancellation']:.0f} %",
                  e.get("note", "")] for e in sens]
         out.append(("table", ["change (problem path)", "new value", "objective", "change", "m_s_ff / m_s", "note"],
-                    rows, f"Design objective {_fmt(d.get('objective'))}; result.json joints[].sensitivity."))
+                    rows, f"Design objective {units.number(d.get('objective'))}; result.json joints[].sensitivity."))
     if curve:
         try:
             out.append(("figure", figure or F.curve_figure(curve, r.get("damping_uncertainty"), d.get("objective"),
