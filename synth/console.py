@@ -165,7 +165,7 @@ def solve_tables(result: "DesignResult", path: Path, problem: "Problem | None" =
         con.print(t)
         r = j.rules
         if r:
-            con.print(f"  m_s_ff limits at this k, w0: paper rule (14) {r['paper']:.4g} kg · corrected rule "
+            con.print(f"  m_s_ff limits at this k, w0, no other feed-forward: paper rule (14) {r['paper']:.4g} kg · corrected rule "
                       f"{r['corrected']:.4g} kg · exact boundary {r['exact']:.4g} kg")
         note = delay_model_note(j.delay_model_comparison)
         if note:

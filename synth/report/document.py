@@ -174,7 +174,7 @@ def joint_blocks(j: JointReport, figs: list[Figure]) -> list[Block]:
     out.append(gains_table(d))
     rules = d.get("rules") or {}
     if rules:
-        out.append(("p", "Limits on m_s_ff at this k and w0: the paper's rule (14) "
+        out.append(("p", "Limits on m_s_ff at this k and w0, with no other feed-forward (the rules' setting): the paper's rule (14) "
                          f"{num(rules.get('paper'), 4, 'kg')}, the corrected rule {num(rules.get('corrected'), 4, 'kg')}, "
                          f"the exact boundary of the checker {num(rules.get('exact'), 4, 'kg')}."))
     if cert:
