@@ -33,19 +33,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 REPEAT = 3
 
-FOUR_GAIN: dict[str, Any] = {
-    "name": "four_gain_continuous",
-    "description": "4 free gains, 3 environments, continuous; master 0.2 kg / 5 N·s/m, slave 1 kg / 25 N·s/m",
-    "robot": {"master": {"mass": 0.2, "damping": 5.0}, "slave": {"mass": 1.0, "damping": 25.0}},
-    "controller": {"gains": {"k": 1000.0, "w0": 75.0}, "free": ["k", "w0", "m_s_ff", "b_s_ff"],
-                   "bounds": {"k": [200, 3000], "w0": [12.566, 314.16], "m_s_ff": [0.0, 1.0],
-                              "b_s_ff": [-10.0, 10.0]}},
-    "environments": [{"name": "soft tissue", "stiffness": 100.0, "damping": 1.0},
-                     {"name": "firm tissue", "stiffness": 300.0, "damping": 2.0},
-                     {"name": "rubber band", "stiffness": 1000.0, "damping": 2.0}],
-    "objective": {"band_hz": [0.1, 5.0], "points": 50},
-}
-"""The issue's continuous 4-gain problem (also used by bench/bench_solve.py)."""
+FOUR_GAIN = Path(__file__).resolve().parent / "four_gain_continuous.yaml"
+"""The issue's continuous 4-gain problem (also used by bench/bench_solve.py and the tests)."""
 
 
 def _timed(fn: Any, *args: Any, **kw: Any) -> tuple[float, Any]:
@@ -199,15 +188,10 @@ def main() -> None:
             print(f"  {mod:<50} {int(t):8d}    (the solve path stops here)")
         else:
             _row(mod, t)
-    import yaml
-
-    with tempfile.TemporaryDirectory() as tmp:
-        four = Path(tmp) / "four_gain_continuous.yaml"
-        four.write_text(yaml.safe_dump(FOUR_GAIN, sort_keys=False), encoding="utf-8")
-        for source in (ROOT / "problems" / "davinci_psm.yaml", four):
-            problem = load_problem(source)
-            for joint in problem.joints or []:
-                _profile(problem, joint, source)
+    for source in (ROOT / "problems" / "davinci_psm.yaml", FOUR_GAIN):
+        problem = load_problem(source)
+        for joint in problem.joints or []:
+            _profile(problem, joint, source)
     print(f"\nbench total {time.perf_counter() - t_all:.1f} s, {time.process_time():.1f} s cpu; load average "
           f"{os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
 

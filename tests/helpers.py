@@ -47,20 +47,8 @@ REPO = _repo()
 PROBLEMS = REPO / "problems"
 """The shipped problem files."""
 
-FOUR_GAIN: dict[str, Any] = {
-    "name": "four_gain_continuous",
-    "description": "4 free gains, 3 environments, continuous; master 0.2 kg / 5 N·s/m, slave 1 kg / 25 N·s/m",
-    "robot": {"master": {"mass": 0.2, "damping": 5.0}, "slave": {"mass": 1.0, "damping": 25.0}},
-    "controller": {"gains": {"k": 1000.0, "w0": 75.0}, "free": ["k", "w0", "m_s_ff", "b_s_ff"],
-                   "bounds": {"k": [200, 3000], "w0": [12.566, 314.16], "m_s_ff": [0.0, 1.0],
-                              "b_s_ff": [-10.0, 10.0]}},
-    "environments": [{"name": "soft tissue", "stiffness": 100.0, "damping": 1.0},
-                     {"name": "firm tissue", "stiffness": 300.0, "damping": 2.0},
-                     {"name": "rubber band", "stiffness": 1000.0, "damping": 2.0}],
-    "objective": {"band_hz": [0.1, 5.0], "points": 50},
-}
-"""The speed issue's continuous 4-gain problem (bench/bench_profile.py has its own copy: bench/
-does not import tests/)."""
+FOUR_GAIN = REPO / "bench" / "four_gain_continuous.yaml"
+"""The speed issue's continuous 4-gain problem (the benchmarks' file)."""
 
 FIRST = """name: first
 robot:
