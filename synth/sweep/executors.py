@@ -56,6 +56,8 @@ def preload_modules(method: str, simulate: bool = False) -> list[str]:
         mods += ["casadi", "synth.optimize.search", "synth.optimize.nlp", "synth.optimize.screen"]
     if simulate:
         mods += ["synth.sim.experiments"]
+    if method == "optimize":   # last: compiles the sweep's problem when the driver asked for it (synth.sweep.preload)
+        mods += ["synth.sweep.preload"]
     return mods
 
 

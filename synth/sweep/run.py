@@ -42,6 +42,8 @@ from typing import Any, Callable
 from synth.errors import InputError
 from synth.spec.sweep import Point, Sweep, load_sweep
 from synth.sweep.executors import SCHEDULER_TIMEOUT, _Dask, _Local, _terminate_as_interrupt, cores, exceptions
+from synth.sweep.order import Lanes, path_order
+from synth.sweep.preload import compile_ahead
 from synth.sweep.outcome import SweepOutcome
 from synth.sweep.progress import ProgressBar
 from synth.sweep.store import Store
@@ -134,7 +136,8 @@ def _run_locked(sweep: Sweep, store: Store, out: Path, workers: int | None, sche
     if scheduler:
         executor = _Dask(scheduler, scheduler_timeout, sweep.spec.method, sweep.spec.simulate)
     elif workers != 0 and todo:
-        executor = _Local(max(1, min(workers or cores(), len(todo))), sweep.spec.method, sweep.spec.simulate)
+        with compile_ahead(sweep.base_raw, sweep.overrides(todo[0]), sweep.spec.method):   # in the forkserver
+            executor = _Local(max(1, min(workers or cores(), len(todo))), sweep.spec.method, sweep.spec.simulate)
     if executor is not None:
         store.warm_up()   # the driver's own imports overlap the workers' start-up
     where = executor.where if executor is not None else ("this process" if todo else "nothing left to solve")
@@ -167,7 +170,9 @@ def _drive(sweep: Sweep, todo: list[Point], executor: Any, store: Store, run_id:
     """Submit points (a bounded window in flight) and save the results as they arrive.
 
     Each task carries the gains of the nearest finished point (``near``) as warm starts.  A warm
-    sweep keeps one task in flight per slot, so every task is sent with the freshest neighbours;
+    sweep visits the points along a path of neighbours (:func:`~synth.sweep.order.path_order`) and
+    keeps one task in flight per slot, each slot a lane walking its own segment of the path
+    (:class:`~synth.sweep.order.Lanes`), so every task is sent with the freshest neighbours;
     finished points are remembered and the freed slots refilled before their rows are written, so
     a worker never waits for the driver's Parquet write.  Cheap points travel in chunks of about
     :data:`CHUNK_S` seconds of work (measured on the points already solved), and rows arriving
@@ -217,44 +222,48 @@ def _drive(sweep: Sweep, todo: list[Point], executor: Any, store: Store, run_id:
 
     if callback is not None:
         callback(reused, total, 0)
+    path = path_order(sweep, todo, near.coordinates) if warm else list(todo)
     if executor is None:
-        for point in todo:
+        for point in path:
             pending.append((point, solve_point(task(point))))
             remember(pending[-1:])
             flush()
         return
-    queue = list(reversed(todo))
+    # a warm sweep: one lane per slot, each walking its own segment of the path (its previous point
+    # is the next one's nearest finished point); otherwise one queue and two tasks per slot in flight
     window = executor.slots if warm else max(2 * executor.slots, 2)
-    inflight: dict[Any, list[Point]] = {}
+    plan = Lanes(path, window if warm else 1, near.distance)
+    free = list(range(window))
+    inflight: dict[Any, tuple[list[Point], int]] = {}
     attempts: dict[str, int] = {}
     per_point = [math.nan]   # seconds of work per point on a worker (running mean of what came back)
 
     def refill() -> None:
-        while queue and len(inflight) < window:
+        while plan and free:
             t = per_point[0]
-            size = 1 if not t > 0 else max(1, min(MAX_CHUNK, int(CHUNK_S / t), len(queue) // max(window, 1) or 1))
-            chunk = [queue.pop()]
-            while len(chunk) < size and queue and not attempts.get(chunk[0].key) and not attempts.get(queue[-1].key):
-                chunk.append(queue.pop())      # a point retried after its worker died goes alone
+            size = 1 if not t > 0 else max(1, min(MAX_CHUNK, int(CHUNK_S / t), len(plan) // max(window, 1) or 1))
+            lane = free.pop(0)
+            chunk = plan.take(lane if warm else 0, size)   # a point retried after its worker died goes alone
             p = chunk[0]
             key = f"synth-sweep-{sweep.name}-{p.key}-{len(chunk)}-{run_id[:8]}-{attempts.get(p.key, 0)}"
-            inflight[executor.submit([task(q) for q in chunk], key)] = chunk
+            inflight[executor.submit([task(q) for q in chunk], key)] = (chunk, lane)
 
     try:
-        while queue or inflight:
+        while plan or inflight:
             refill()
             due = WRITE_EVERY_S - (time.perf_counter() - last_write[0])   # rows waiting are written on time
             finished = executor.wait(list(inflight), timeout=max(0.01, min(0.5, due)) if pending else 0.5)
             batch: list[tuple[Point, list[dict[str, Any]]]] = []
             for f in finished:
-                chunk = inflight.pop(f)
+                chunk, lane = inflight.pop(f)
+                free.append(lane)
                 try:
                     results = f.result()
                 except Exception as exc:  # noqa: BLE001 - solve_points never raises: the worker died
                     for p in chunk:
                         attempts[p.key] = attempts.get(p.key, 0) + 1
                         if attempts[p.key] < 2:
-                            queue.append(p)
+                            plan.put_back(p)
                         else:
                             msg = f"the worker died while solving this point ({type(exc).__name__}: {exc})"
                             batch.append((p, [failed_row(j, "lost", msg, time.perf_counter(), "")
@@ -266,14 +275,17 @@ def _drive(sweep: Sweep, todo: list[Point], executor: Any, store: Store, run_id:
                     mean = sum(times) / len(times)
                     per_point[0] = mean if math.isnan(per_point[0]) else 0.5 * (per_point[0] + mean)
             if executor.broken(exceptions(finished)):
-                queue.extend(p for chunk in inflight.values() for p in chunk)  # a fresh pool solves what is left
+                for chunk, lane in inflight.values():   # a fresh pool solves what is left
+                    for p in chunk:
+                        plan.put_back(p)
+                    free.append(lane)
                 inflight.clear()
                 executor.restart()
             if batch:
                 remember(batch)
                 refill()      # the freed slots work while these rows are written
                 pending.extend(batch)
-            if pending and (not (queue or inflight) or time.perf_counter() - last_write[0] >= WRITE_EVERY_S):
+            if pending and (not (plan or inflight) or time.perf_counter() - last_write[0] >= WRITE_EVERY_S):
                 flush()
     except BaseException:
         try:

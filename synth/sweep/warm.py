@@ -58,6 +58,35 @@ class Neighbours:
             coords.append(((math.log(v) if log else v) - lo) / span)
         return structure, tuple(coords)
 
+    def coordinates(self, point: Point) -> tuple[float, ...]:
+        """The normalised coordinates of ``point`` (its numeric swept inputs on ``[0, 1]``).
+
+        Parameters
+        ----------
+        point : Point
+
+        Returns
+        -------
+        tuple of float
+        """
+        return self._place(point)[1]
+
+    def distance(self, point: Point) -> float:
+        """Squared normalised distance from ``point`` to the nearest finished point with its structure.
+
+        Parameters
+        ----------
+        point : Point
+
+        Returns
+        -------
+        float
+            ``inf`` when no such point has finished with a verified design.
+        """
+        structure, coords = self._place(point)
+        return min((sum((a - b) ** 2 for a, b in zip(c[0], coords)) for (_, s), cands in self.done.items()
+                    if s == structure for c in cands), default=math.inf)
+
     def add(self, point: Point, rows: list[dict[str, Any]]) -> None:
         """Remember the verified designs of a finished point.
 

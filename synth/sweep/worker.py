@@ -27,10 +27,14 @@ RESULT_COLUMNS: tuple[str, ...] = (*GAIN_NAMES, "objective", "inertia_cancellati
 """Columns a worker returns for each joint of a point (besides ``joint``)."""
 
 _LOCAL = threading.local()
+_TAKE = threading.Lock()
 
 
 def worker_cache() -> dict[str, Any]:
     """This worker thread's cache of compiled problems (lives as long as the worker process).
+
+    The first thread of a local worker starts from the problems its forkserver compiled
+    (:mod:`synth.sweep.preload`).
 
     Returns
     -------
@@ -40,6 +44,11 @@ def worker_cache() -> dict[str, Any]:
     cache = getattr(_LOCAL, "cache", None)
     if cache is None:
         cache = _LOCAL.cache = {}
+        with _TAKE:   # the problems a forkserver compiled before forking this worker go to its first thread only
+            from synth.sweep.preload import CACHE
+
+            cache.update(CACHE)
+            CACHE.clear()
     return cache
 
 
