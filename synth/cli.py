@@ -392,12 +392,12 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
         console().print(f"[bold]synth sweep[/] {sweep.name}: {len(sweep.points)} points × {len(sweep.joints)} "
                         f"joint{'s' if len(sweep.joints) != 1 else ''} of {sweep.base_path.name}, method {sweep.spec.method}")
-    from synth.sweep.figures import with_figures
+    from synth.sweep.figures import prepare, with_figures
     from synth.sweep.run import run_sweep
     from synth.sweep.summary import summary
 
     outcome = run_sweep(sweep, out, workers=args.workers, scheduler=args.scheduler, resume=args.resume, progress=True,
-                        scheduler_timeout=args.scheduler_timeout)
+                        scheduler_timeout=args.scheduler_timeout, while_waiting=prepare)
     if outcome.interrupted:  # be quick: no figures, no table
         if args.json:
             _print_json(summary(outcome))

@@ -9,6 +9,7 @@ chosen ``k``, ``w0`` and ``m_s_ff``.  Points without a verified design are grey 
 from __future__ import annotations
 
 import math
+import threading
 from pathlib import Path
 from collections.abc import Callable
 from dataclasses import replace
@@ -20,7 +21,38 @@ from synth.sweep.outcome import OK, SweepOutcome
 if TYPE_CHECKING:
     import pandas as pd
 
-__all__ = ["input_columns", "summary_figures", "with_figures"]
+__all__ = ["input_columns", "prepare", "summary_figures", "with_figures"]
+
+_PREPARING: list[threading.Thread] = []
+
+
+def prepare() -> None:
+    """Import matplotlib (Agg) and pyplot and render one text on a background thread, once per process.
+
+    ``synth sweep`` calls this once the first points are sent to the workers
+    (``run_sweep(while_waiting=prepare)``): the driver mostly waits for them then, so the ~0.7 s
+    of imports and font loading the figures need later overlap the sweep instead of following
+    it.  :func:`summary_figures` waits for it to finish.
+    """
+    if not _PREPARING:
+        _PREPARING.append(threading.Thread(target=_warm, daemon=True, name="synth-sweep-figures"))
+        _PREPARING[0].start()
+
+
+def _warm() -> None:
+    """What :func:`prepare` runs: the imports, and a text drawn once (loads the font)."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg", force=False)
+        import matplotlib.pyplot as plt
+
+        fig = plt.figure(figsize=(1, 1))
+        fig.text(0.5, 0.5, "0.5 ×", fontsize=7)
+        fig.canvas.draw()
+        plt.close(fig)
+    except Exception:  # noqa: BLE001 - only a head start: summary_figures imports and reports for itself
+        pass
 
 
 def input_columns(df: "pd.DataFrame") -> list[str]:
@@ -59,6 +91,8 @@ def summary_figures(df: "pd.DataFrame", out_dir: Path | str, name: str | None = 
     -------
     list of Path
     """
+    for t in _PREPARING:   # matplotlib is not thread-safe: the head start must be over
+        t.join()
     import matplotlib
 
     matplotlib.use("Agg", force=False)

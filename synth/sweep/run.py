@@ -61,7 +61,7 @@ WRITE_EVERY_S = 0.25  # rows arriving sooner than this after the last write wait
 def run_sweep(sweep: Sweep | str | Path, out_dir: Path | str | None = None, workers: int | None = None,
               scheduler: str | None = None, resume: bool = False,
               progress: Callable[[int, int, int], None] | bool = False,
-              scheduler_timeout: float = SCHEDULER_TIMEOUT) -> SweepOutcome:
+              scheduler_timeout: float = SCHEDULER_TIMEOUT, while_waiting: Callable[[], None] | None = None) -> SweepOutcome:
     """Solve every point of ``sweep`` and save the rows to ``out_dir/<name>.parquet``.
 
     Parameters
@@ -81,6 +81,10 @@ def run_sweep(sweep: Sweep | str | Path, out_dir: Path | str | None = None, work
     scheduler_timeout : float
         Seconds to reach the Dask scheduler and to see its first worker; then an
         :class:`~synth.errors.InputError` (exit 2) instead of a hang.
+    while_waiting : callable, optional
+        Called once, right after the first points are sent to the workers (the driver then mostly
+        waits for them): ``synth sweep`` starts the imports of its figures there
+        (:func:`synth.sweep.figures.prepare`).
 
     Returns
     -------
@@ -103,13 +107,14 @@ def run_sweep(sweep: Sweep | str | Path, out_dir: Path | str | None = None, work
     store = Store(out, sweep.name, run_id)
     store.lock()
     try:
-        return _run_locked(sweep, store, out, workers, scheduler, resume, progress, scheduler_timeout)
+        return _run_locked(sweep, store, out, workers, scheduler, resume, progress, scheduler_timeout, while_waiting)
     finally:
         store.unlock()
 
 
 def _run_locked(sweep: Sweep, store: Store, out: Path, workers: int | None, scheduler: str | None, resume: bool,
-                progress: Callable[[int, int, int], None] | bool, scheduler_timeout: float) -> SweepOutcome:
+                progress: Callable[[int, int, int], None] | bool, scheduler_timeout: float,
+                while_waiting: Callable[[], None] | None = None) -> SweepOutcome:
     meta = {"fingerprint": sweep.fingerprint(), "sweep": sweep.name, "base": str(sweep.base_path),
             "sweep_file": str(sweep.path) if sweep.path else None, "inputs": sweep.input_columns}
     reused = dropped = 0
@@ -153,7 +158,7 @@ def _run_locked(sweep: Sweep, store: Store, out: Path, workers: int | None, sche
         try:
             if bar is not None:
                 bar.start()
-            _drive(sweep, todo, executor, store, store.run_id, reused, callback, counter, near)
+            _drive(sweep, todo, executor, store, store.run_id, reused, callback, counter, near, while_waiting)
         except KeyboardInterrupt:
             interrupted = True
         finally:
@@ -166,7 +171,8 @@ def _run_locked(sweep: Sweep, store: Store, out: Path, workers: int | None, sche
 
 
 def _drive(sweep: Sweep, todo: list[Point], executor: Any, store: Store, run_id: str, reused: int,
-           callback: Callable[[int, int, int], None] | None, counter: list[int], near: Neighbours) -> None:
+           callback: Callable[[int, int, int], None] | None, counter: list[int], near: Neighbours,
+           while_waiting: Callable[[], None] | None = None) -> None:
     """Submit points (a bounded window in flight) and save the results as they arrive.
 
     Each task carries the gains of the nearest finished point (``near``) as warm starts.  A warm
@@ -224,6 +230,8 @@ def _drive(sweep: Sweep, todo: list[Point], executor: Any, store: Store, run_id:
         callback(reused, total, 0)
     path = path_order(sweep, todo, near.coordinates) if warm else list(todo)
     if executor is None:
+        if while_waiting is not None:
+            while_waiting()
         for point in path:
             pending.append((point, solve_point(task(point))))
             remember(pending[-1:])
@@ -249,6 +257,9 @@ def _drive(sweep: Sweep, todo: list[Point], executor: Any, store: Store, run_id:
             inflight[executor.submit([task(q) for q in chunk], key)] = (chunk, lane)
 
     try:
+        refill()
+        if while_waiting is not None:
+            while_waiting()
         while plan or inflight:
             refill()
             due = WRITE_EVERY_S - (time.perf_counter() - last_write[0])   # rows waiting are written on time
