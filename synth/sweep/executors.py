@@ -17,6 +17,7 @@ import time
 from typing import Any
 
 from synth.errors import InputError
+from synth.sweep.server import ONE_THREAD, preload_modules, start_server
 from synth.sweep.worker import solve_points, worker_cache
 
 __all__ = ["ONE_THREAD", "SCHEDULER_TIMEOUT", "_Dask", "_Local", "_terminate_as_interrupt", "cores", "exceptions",
@@ -33,32 +34,6 @@ def _init_local_worker(driver_pid: int, modules: list[str]) -> None:
     threading.Thread(target=_exit_with, args=(driver_pid,), daemon=True, name="synth-sweep-watchdog").start()
     _warm_imports(modules)
     worker_cache()
-
-
-def preload_modules(method: str, simulate: bool = False) -> list[str]:
-    """The modules a worker needs for a sweep's points, imported before its first point.
-
-    Parameters
-    ----------
-    method : str
-        The sweep's method: ``optimize`` adds CasADi and the optimizer.
-    simulate : bool
-        The sweep simulates each design: adds the simulator (numba).
-
-    Returns
-    -------
-    list of str
-    """
-    # the certificate and its controller (numpy/scipy.linalg), and for the optimizer CasADi and
-    # its modules (~1 s), the simulator's numba (~0.5 s); nothing a point runs imports scipy.signal
-    mods = ["synth.sweep", "synth.pipeline", "synth.optimize", "synth.model.controller", "synth.certify.joint"]
-    if method == "optimize":
-        mods += ["casadi", "synth.optimize.search", "synth.optimize.nlp", "synth.optimize.screen"]
-    if simulate:
-        mods += ["synth.sim.experiments"]
-    if method == "optimize":   # last: compiles the sweep's problem when the driver asked for it (synth.sweep.preload)
-        mods += ["synth.sweep.preload"]
-    return mods
 
 
 def _warm_imports(modules: list[str]) -> int:
@@ -95,11 +70,6 @@ def _exit_with(pid: int) -> None:
     os._exit(0)
 
 
-ONE_THREAD = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-"""Thread-count variables set to 1 for local workers (unless already set): one process per core,
-not one process per core times a BLAS thread pool each."""
-
-
 class _Local:
     """Long-lived local worker processes (forkserver with synth preloaded, else spawn).
 
@@ -109,28 +79,12 @@ class _Local:
     """
 
     def __init__(self, workers: int, method: str = "paper-rules", simulate: bool = False) -> None:
-        import multiprocessing as mp
         from concurrent.futures import ProcessPoolExecutor
 
-        preload = preload_modules(method, simulate)   # imported once in the forkserver, inherited by every worker
-        saved = {k: os.environ.get(k) for k in ONE_THREAD}
-        os.environ.update({k: "1" for k, v in saved.items() if v is None})
-        try:
-            try:
-                ctx = mp.get_context("forkserver")
-                ctx.set_forkserver_preload(preload)  # only the first pool of a process starts the server
-                from multiprocessing import forkserver
-
-                forkserver.ensure_running()          # returns at once; the server preloads meanwhile
-            except ValueError:
-                ctx = mp.get_context("spawn")
-            self.slots, self.method, self.simulate = workers, method, simulate
-            self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_local_worker,
-                                            initargs=(os.getpid(), preload))
-        finally:
-            for k, v in saved.items():
-                if v is None:
-                    os.environ.pop(k, None)
+        ctx = start_server(method, simulate)   # a server started early (synth.sweep.server) is reused
+        self.slots, self.method, self.simulate = workers, method, simulate
+        self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_local_worker,
+                                        initargs=(os.getpid(), preload_modules(method, simulate)))
         self.where = f"{workers} local worker process{'es' if workers != 1 else ''}"
 
     def submit(self, tasks: list[dict[str, Any]], key: str) -> Any:

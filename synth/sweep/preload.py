@@ -20,7 +20,8 @@ from typing import Any
 __all__ = ["CACHE", "ENV", "MAX_ENV", "compile_ahead"]
 
 ENV = "SYNTH_SWEEP_COMPILE_AHEAD"
-"""Environment variable carrying the first point's problem (JSON) to the forkserver."""
+"""Environment variable carrying the first point's problem to the forkserver: JSON ``{"base",
+"overrides"}``, or ``{"sweep": path}`` (the sweep file, its first point)."""
 
 MAX_ENV = 100_000
 """Characters at most in :data:`ENV` (a larger base problem is not compiled ahead)."""
@@ -65,6 +66,11 @@ def _compile(text: str) -> None:
     from synth.spec.load import load_problem
 
     job = json.loads(text)
+    if "sweep" in job:   # started before the driver loaded the sweep (synth.sweep.server.start_early)
+        from synth.spec.sweep import load_sweep
+
+        sweep = load_sweep(job["sweep"])
+        job = {"base": sweep.base_raw, "overrides": sweep.overrides(sweep.points[0])}
     problem = load_problem(job["base"], job["overrides"])
     for joint in problem.joints or []:
         data = design_data(delayed(joint))   # as synth.pipeline.solve_joint designs: against the extra delay
