@@ -43,6 +43,7 @@ class Store:
         self.parts = self.out_dir / f"{name}.parts"
         self.manifest = self.parts / "manifest.json"
         self._seq = 0
+        self._written: dict[str, Any] = {}   # part file name -> the table this store wrote there
 
     # -- state on disk
     def reset(self) -> None:
@@ -139,7 +140,9 @@ class Store:
         import pandas as pd
 
         frames = [self._read(self.parquet)] if self.parquet.exists() else []
-        frames += [self._read(p) for p in self.part_files()]
+        # a part this store wrote is taken from memory (the same rows: it was written from that table)
+        frames += [self._written[p.name].to_pandas() if p.name in self._written else self._read(p)
+                   for p in self.part_files()]
         frames = [f for f in frames if f is not None and len(f)]
         if not frames:
             return pd.DataFrame(columns=["point", "point_key", "joint", "status"])
@@ -175,6 +178,7 @@ class Store:
         table = pa.Table.from_pylist(rows)
         with atomic_target(path) as tmp:
             pq.write_table(table, tmp)
+        self._written[path.name] = table
 
     def compact(self, sweep: Sweep) -> "pd.DataFrame":
         """Merge everything saved into ``DIR/<name>.parquet`` (points of ``sweep`` only), then drop the parts.
@@ -209,6 +213,7 @@ class Store:
             pq.write_table(table, tmp)
         for p in parts:  # safe: their rows are in the compacted file now
             p.unlink(missing_ok=True)
+            self._written.pop(p.name, None)
         if set(df["point_key"]) >= order.keys():  # complete: the parquet file is the whole state
             shutil.rmtree(self.parts, ignore_errors=True)
         return df
