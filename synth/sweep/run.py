@@ -23,7 +23,8 @@ margins) and streams one row per point and joint into ``DIR/<name>.parquet``:
 Execution (:mod:`.executors`, :mod:`.worker`) keeps long-lived workers — a :class:`concurrent.futures.ProcessPoolExecutor` (forkserver,
 synth preloaded) or the workers of a ``dask.distributed`` scheduler — each holding a per-thread
 ``cache`` dict that :func:`~synth.pipeline.solve_joint` reuses, so compiled problems survive from
-point to point.  Storage (:mod:`.store`) is crash-safe: every batch of finished points is written as its own
+point to point; a warm sweep's points are solved along a path of neighbours, one segment per
+worker (:mod:`.order`).  Storage (:mod:`.store`) is crash-safe: every batch of finished points is written as its own
 Parquet part file in ``DIR/<name>.parts/`` through a temporary file and :func:`os.replace`; the
 parts are compacted into ``DIR/<name>.parquet`` (again tmp + rename) at the end, on interruption
 and on ``--resume``.  Rows are keyed by ``(point_key, joint)``; readers drop duplicates, so a

@@ -50,11 +50,9 @@ def test_an_early_server_compiles_the_first_point_and_the_run_reuses_it(tmp_path
             print(start_early({str(sweep)!r}), {ENV!r} in os.environ)
             from synth.sweep.executors import _Local
 
-            ex = _Local(1, "optimize")
-            probe = "len(__import__('synth.sweep.worker', fromlist=['_']).worker_cache())"
-            try:
-                print(ex.pool.submit(eval, probe).result(timeout=240))
-            finally:
-                ex.close()
+            pool = _Local(1, "optimize").pool   # the worker's compiled problems, before it solved anything
+            print(pool.submit(eval, "sorted(k[0] for k in __import__('synth.sweep.worker').sweep.worker.worker_cache())")
+                  .result(timeout=240))
+            pool.shutdown()
     """, tmp_path)
-    assert out[-2:] == ["True False", "1"]     # started, the environment restored, the worker holds the NLP
+    assert out[-2:] == ["True False", "['nlp']"]     # started, the environment restored, the worker holds the NLP
