@@ -377,11 +377,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 def _cmd_sweep(args: argparse.Namespace) -> int:
     """``synth sweep SWEEP.yaml [--workers N] [--scheduler ADDRESS] [--scheduler-timeout S] [--resume] [--out DIR] [--json]``."""
     from synth.errors import InputError
+    from synth.sweep.server import start_early
 
-    if not args.scheduler and args.workers != 0:
-        from synth.sweep.server import start_early
-
-        start_early(args.sweep)   # the workers' forkserver imports while this process loads the sweep
+    start_early(args.sweep, args.workers, args.scheduler)   # local workers' imports overlap loading the sweep
     from synth.spec.sweep import load_sweep
 
     sweep = load_sweep(args.sweep)

@@ -82,7 +82,7 @@ def start_server(method: str, simulate: bool) -> Any:
                 os.environ.pop(k, None)
 
 
-def start_early(sweep_file: str | Path) -> bool:
+def start_early(sweep_file: str | Path, workers: int | None = None, scheduler: str | None = None) -> bool:
     """Start the forkserver for the sweep in ``sweep_file`` before the file is validated.
 
     Reads only its ``method`` and ``simulate`` (defaults ``optimize`` and false); the server
@@ -94,12 +94,18 @@ def start_early(sweep_file: str | Path) -> bool:
     ----------
     sweep_file : str or Path
         The sweep YAML ``synth sweep`` was given.
+    workers : int, optional
+        ``--workers``: 0 (solve in the driver) starts nothing.
+    scheduler : str, optional
+        ``--scheduler``: a Dask cluster solves the points, nothing is started.
 
     Returns
     -------
     bool
         True when the server was started.
     """
+    if workers == 0 or scheduler:
+        return False
     try:
         from synth import files
         from synth.sweep.preload import ENV

@@ -40,6 +40,12 @@ def test_a_file_it_cannot_read_starts_nothing(tmp_path, body) -> None:
     assert start_early(path) is False
 
 
+def test_no_local_workers_start_nothing(tmp_path) -> None:
+    path = write_sweep(tmp_path, {"method": "optimize", "grid": {"robot.slave.damping": [1.2, 2.4]}})
+    assert start_early(path, workers=0) is False                          # solved in the driver
+    assert start_early(path, scheduler="tcp://127.0.0.1:8786") is False   # solved by a Dask cluster
+
+
 def test_an_early_server_compiles_the_first_point_and_the_run_reuses_it(tmp_path) -> None:
     sweep = write_sweep(tmp_path, {"method": "optimize", "grid": {"robot.slave.damping": [1.2, 2.4]}})
     out = _run(f"""
