@@ -113,11 +113,19 @@ def _split(df: Any, load_s: float) -> dict[str, float]:
     return {**med, "load": load_s, "other": med["total"] - med["solve"] - med["certify"] - load_s}
 
 
+def _same_synth() -> dict[str, str]:
+    """The environment of a child process that imports the ``synth`` this one runs (an absolute path first)."""
+    import synth
+
+    root = str(Path(synth.__file__).resolve().parents[1])
+    return {**os.environ, "PYTHONPATH": os.pathsep.join([root, os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)}
+
+
 def _grid_child(workers: int) -> dict[str, Any]:
     """The 12-point grid on ``workers`` processes in a fresh interpreter (start-up as the CLI pays it)."""
     with tempfile.TemporaryDirectory() as cwd:   # not ROOT: a forkserver puts its working folder first on sys.path
         proc = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--grid", str(workers)], cwd=cwd,
-                              capture_output=True, text=True)
+                              capture_output=True, text=True, env=_same_synth())
     if proc.returncode != 0:
         raise SystemExit(f"the 12-point grid on {workers} workers failed:\n{proc.stderr[-3000:]}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
@@ -139,11 +147,11 @@ def _grid(workers: int) -> dict[str, Any]:
 
 def _cli(workers: int) -> float:
     """Wall seconds of ``python cli.py sweep problems/sweep_damping.yaml --workers N --json`` (figures included)."""
-    code = "import sys; from synth.cli import main; sys.exit(main(sys.argv[1:]))"   # the synth on PYTHONPATH
+    code = "import sys; from synth.cli import main; sys.exit(main(sys.argv[1:]))"   # this process's synth
     with tempfile.TemporaryDirectory() as tmp:
         t = time.perf_counter()
         subprocess.run([sys.executable, "-c", code, "sweep", str(SWEEP), "--workers", str(workers), "--out", tmp,
-                        "--json"], cwd=tmp, capture_output=True, check=True)
+                        "--json"], cwd=tmp, capture_output=True, check=True, env=_same_synth())
         return time.perf_counter() - t
 
 
@@ -163,7 +171,8 @@ def measure(repeats: int = REPEATS) -> dict[str, Any]:
         load, other), ``startup_s``, ``startup_share``, ``tail_s``, ``store_s``, ``cpu_per_point``,
         ``cli_s``, the grid pairs (``grid``: wall, start-up and CPU of each run) with
         ``ratio_2_vs_1`` (median of the pairs) and ``ratio_cpu_bound`` (the same from start-up plus
-        the busiest worker's CPU seconds plus the tail), and the load averages around each part.
+        the busiest worker's CPU seconds plus the tail), ``ratio_server_running`` (pairs in this
+        process, its forkserver already started), and the load averages around each part.
     """
     import synth
     from synth.spec.sweep import load_sweep
@@ -183,6 +192,10 @@ def measure(repeats: int = REPEATS) -> dict[str, Any]:
             # process CPU seconds per point on the worker: the figure least moved by other work on the machine
             "cpu_per_point": float(df.groupby("point_key")["t_cpu_s"].max().median())}
     out["cli_s"] = _cli(1)
+    grid = replace(sweep, points=sweep.points[:GRID])
+    here = [(_run(grid, 1)["wall"], _run(grid, 2)["wall"]) for _ in range(repeats)]   # this process's server
+    out["ratio_server_running"] = statistics.median(a / b for a, b in here)
+    out["grid_server_running"] = here
     pairs = []
     for _ in range(repeats):
         one, two = _grid_child(1), _grid_child(2)
@@ -234,7 +247,12 @@ def _print(label: str, m: dict[str, Any]) -> None:
               f"2-vs-1 {m['ratio_2_vs_1']:.2f}x over {len(m['grid'])} pairs (goal >= 1.8x); from the workers' CPU "
               f"seconds (start-up + busiest worker's CPU + tail: what an idle machine would show) "
               f"{m['ratio_cpu_bound']:.2f}x")
-    else:
+    if "ratio_server_running" in m:
+        walls = ", ".join(f"{a:.2f}/{b:.2f} s" for a, b in m["grid_server_running"])
+        print(f"  12-point grid in this process after the runs above (the forkserver already running, its problem "
+              f"compiled: the pool's start only, as this benchmark measured before), 1/2 workers: {walls}; median "
+              f"2-vs-1 {m['ratio_server_running']:.2f}x")
+    if "grid" not in m:
         s1, s2 = m["grid_warm_share"]
         print(f"  12-point grid, start-up included: 1 worker {m['grid_1_pps']:.2f} points/s, 2 workers "
               f"{m['grid_2_pps']:.2f} points/s = {m['ratio_2_vs_1']:.2f}x (goal >= 1.8x); warm share {s1:.2f} / {s2:.2f}")
