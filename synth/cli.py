@@ -383,6 +383,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 def _cmd_sweep(args: argparse.Namespace) -> int:
     """``synth sweep SWEEP.yaml [--workers N] [--scheduler ADDRESS] [--scheduler-timeout S] [--resume] [--out DIR] [--json]``."""
     from synth.errors import InputError
+    from synth.sweep.server import start_early
+
+    start_early(args.sweep, args.workers, args.scheduler)   # local workers' imports overlap loading the sweep
     from synth.spec.sweep import load_sweep
 
     sweep = load_sweep(args.sweep)
@@ -398,12 +401,12 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
         console().print(f"[bold]synth sweep[/] {sweep.name}: {len(sweep.points)} points × {len(sweep.joints)} "
                         f"joint{'s' if len(sweep.joints) != 1 else ''} of {sweep.base_path.name}, method {sweep.spec.method}")
-    from synth.sweep.figures import with_figures
+    from synth.sweep.figures import prepare, with_figures
     from synth.sweep.run import run_sweep
     from synth.sweep.summary import summary
 
     outcome = run_sweep(sweep, out, workers=args.workers, scheduler=args.scheduler, resume=args.resume, progress=True,
-                        scheduler_timeout=args.scheduler_timeout)
+                        scheduler_timeout=args.scheduler_timeout, while_waiting=prepare)
     if outcome.interrupted:  # be quick: no figures, no table
         if args.json:
             _print_json(summary(outcome))

@@ -23,7 +23,8 @@ margins) and streams one row per point and joint into ``DIR/<name>.parquet``:
 Execution (:mod:`.executors`, :mod:`.worker`) keeps long-lived workers — a :class:`concurrent.futures.ProcessPoolExecutor` (forkserver,
 synth preloaded) or the workers of a ``dask.distributed`` scheduler — each holding a per-thread
 ``cache`` dict that :func:`~synth.pipeline.solve_joint` reuses, so compiled problems survive from
-point to point.  Storage (:mod:`.store`) is crash-safe: every batch of finished points is written as its own
+point to point; a warm sweep's points are solved along a path of neighbours, one segment per
+worker (:mod:`.order`).  Storage (:mod:`.store`) is crash-safe: every batch of finished points is written as its own
 Parquet part file in ``DIR/<name>.parts/`` through a temporary file and :func:`os.replace`; the
 parts are compacted into ``DIR/<name>.parquet`` (again tmp + rename) at the end, on interruption
 and on ``--resume``.  Rows are keyed by ``(point_key, joint)``; readers drop duplicates, so a
@@ -42,6 +43,8 @@ from typing import Any, Callable
 from synth.errors import InputError
 from synth.spec.sweep import Point, Sweep, load_sweep
 from synth.sweep.executors import SCHEDULER_TIMEOUT, _Dask, _Local, _terminate_as_interrupt, cores, exceptions
+from synth.sweep.order import Lanes, path_order
+from synth.sweep.preload import compile_ahead
 from synth.sweep.outcome import SweepOutcome
 from synth.sweep.progress import ProgressBar
 from synth.sweep.store import Store
@@ -59,7 +62,7 @@ WRITE_EVERY_S = 0.25  # rows arriving sooner than this after the last write wait
 def run_sweep(sweep: Sweep | str | Path, out_dir: Path | str | None = None, workers: int | None = None,
               scheduler: str | None = None, resume: bool = False,
               progress: Callable[[int, int, int], None] | bool = False,
-              scheduler_timeout: float = SCHEDULER_TIMEOUT) -> SweepOutcome:
+              scheduler_timeout: float = SCHEDULER_TIMEOUT, while_waiting: Callable[[], None] | None = None) -> SweepOutcome:
     """Solve every point of ``sweep`` and save the rows to ``out_dir/<name>.parquet``.
 
     Parameters
@@ -79,6 +82,10 @@ def run_sweep(sweep: Sweep | str | Path, out_dir: Path | str | None = None, work
     scheduler_timeout : float
         Seconds to reach the Dask scheduler and to see its first worker; then an
         :class:`~synth.errors.InputError` (exit 2) instead of a hang.
+    while_waiting : callable, optional
+        Called once, right after the first points are sent to the workers (the driver then mostly
+        waits for them): ``synth sweep`` starts the imports of its figures there
+        (:func:`synth.sweep.figures.prepare`).
 
     Returns
     -------
@@ -101,13 +108,14 @@ def run_sweep(sweep: Sweep | str | Path, out_dir: Path | str | None = None, work
     store = Store(out, sweep.name, run_id)
     store.lock()
     try:
-        return _run_locked(sweep, store, out, workers, scheduler, resume, progress, scheduler_timeout)
+        return _run_locked(sweep, store, out, workers, scheduler, resume, progress, scheduler_timeout, while_waiting)
     finally:
         store.unlock()
 
 
 def _run_locked(sweep: Sweep, store: Store, out: Path, workers: int | None, scheduler: str | None, resume: bool,
-                progress: Callable[[int, int, int], None] | bool, scheduler_timeout: float) -> SweepOutcome:
+                progress: Callable[[int, int, int], None] | bool, scheduler_timeout: float,
+                while_waiting: Callable[[], None] | None = None) -> SweepOutcome:
     meta = {"fingerprint": sweep.fingerprint(), "sweep": sweep.name, "base": str(sweep.base_path),
             "sweep_file": str(sweep.path) if sweep.path else None, "inputs": sweep.input_columns}
     reused = dropped = 0
@@ -134,7 +142,8 @@ def _run_locked(sweep: Sweep, store: Store, out: Path, workers: int | None, sche
     if scheduler:
         executor = _Dask(scheduler, scheduler_timeout, sweep.spec.method, sweep.spec.simulate)
     elif workers != 0 and todo:
-        executor = _Local(max(1, min(workers or cores(), len(todo))), sweep.spec.method, sweep.spec.simulate)
+        with compile_ahead(sweep.base_raw, sweep.overrides(todo[0]), sweep.spec.method):   # in the forkserver
+            executor = _Local(max(1, min(workers or cores(), len(todo))), sweep.spec.method, sweep.spec.simulate)
     if executor is not None:
         store.warm_up()   # the driver's own imports overlap the workers' start-up
     where = executor.where if executor is not None else ("this process" if todo else "nothing left to solve")
@@ -150,7 +159,7 @@ def _run_locked(sweep: Sweep, store: Store, out: Path, workers: int | None, sche
         try:
             if bar is not None:
                 bar.start()
-            _drive(sweep, todo, executor, store, store.run_id, reused, callback, counter, near)
+            _drive(sweep, todo, executor, store, store.run_id, reused, callback, counter, near, while_waiting)
         except KeyboardInterrupt:
             interrupted = True
         finally:
@@ -163,11 +172,14 @@ def _run_locked(sweep: Sweep, store: Store, out: Path, workers: int | None, sche
 
 
 def _drive(sweep: Sweep, todo: list[Point], executor: Any, store: Store, run_id: str, reused: int,
-           callback: Callable[[int, int, int], None] | None, counter: list[int], near: Neighbours) -> None:
+           callback: Callable[[int, int, int], None] | None, counter: list[int], near: Neighbours,
+           while_waiting: Callable[[], None] | None = None) -> None:
     """Submit points (a bounded window in flight) and save the results as they arrive.
 
     Each task carries the gains of the nearest finished point (``near``) as warm starts.  A warm
-    sweep keeps one task in flight per slot, so every task is sent with the freshest neighbours;
+    sweep visits the points along a path of neighbours (:func:`~synth.sweep.order.path_order`) and
+    keeps one task in flight per slot, each slot a lane walking its own segment of the path
+    (:class:`~synth.sweep.order.Lanes`), so every task is sent with the freshest neighbours;
     finished points are remembered and the freed slots refilled before their rows are written, so
     a worker never waits for the driver's Parquet write.  Cheap points travel in chunks of about
     :data:`CHUNK_S` seconds of work (measured on the points already solved), and rows arriving
@@ -217,44 +229,53 @@ def _drive(sweep: Sweep, todo: list[Point], executor: Any, store: Store, run_id:
 
     if callback is not None:
         callback(reused, total, 0)
+    path = path_order(sweep, todo, near.coordinates) if warm else list(todo)
     if executor is None:
-        for point in todo:
+        if while_waiting is not None:
+            while_waiting()
+        for point in path:
             pending.append((point, solve_point(task(point))))
             remember(pending[-1:])
             flush()
         return
-    queue = list(reversed(todo))
+    # a warm sweep: one lane per slot, each walking its own segment of the path (its previous point
+    # is the next one's nearest finished point); otherwise one queue and two tasks per slot in flight
     window = executor.slots if warm else max(2 * executor.slots, 2)
-    inflight: dict[Any, list[Point]] = {}
+    plan = Lanes(path, window if warm else 1, near.distance)
+    free = list(range(window))
+    inflight: dict[Any, tuple[list[Point], int]] = {}
     attempts: dict[str, int] = {}
     per_point = [math.nan]   # seconds of work per point on a worker (running mean of what came back)
 
     def refill() -> None:
-        while queue and len(inflight) < window:
+        while plan and free:
             t = per_point[0]
-            size = 1 if not t > 0 else max(1, min(MAX_CHUNK, int(CHUNK_S / t), len(queue) // max(window, 1) or 1))
-            chunk = [queue.pop()]
-            while len(chunk) < size and queue and not attempts.get(chunk[0].key) and not attempts.get(queue[-1].key):
-                chunk.append(queue.pop())      # a point retried after its worker died goes alone
+            size = 1 if not t > 0 else max(1, min(MAX_CHUNK, int(CHUNK_S / t), len(plan) // max(window, 1) or 1))
+            lane = free.pop(0)
+            chunk = plan.take(lane if warm else 0, size)   # a point retried after its worker died goes alone
             p = chunk[0]
             key = f"synth-sweep-{sweep.name}-{p.key}-{len(chunk)}-{run_id[:8]}-{attempts.get(p.key, 0)}"
-            inflight[executor.submit([task(q) for q in chunk], key)] = chunk
+            inflight[executor.submit([task(q) for q in chunk], key)] = (chunk, lane)
 
     try:
-        while queue or inflight:
+        refill()
+        if while_waiting is not None:
+            while_waiting()
+        while plan or inflight:
             refill()
             due = WRITE_EVERY_S - (time.perf_counter() - last_write[0])   # rows waiting are written on time
             finished = executor.wait(list(inflight), timeout=max(0.01, min(0.5, due)) if pending else 0.5)
             batch: list[tuple[Point, list[dict[str, Any]]]] = []
             for f in finished:
-                chunk = inflight.pop(f)
+                chunk, lane = inflight.pop(f)
+                free.append(lane)
                 try:
                     results = f.result()
                 except Exception as exc:  # noqa: BLE001 - solve_points never raises: the worker died
                     for p in chunk:
                         attempts[p.key] = attempts.get(p.key, 0) + 1
                         if attempts[p.key] < 2:
-                            queue.append(p)
+                            plan.put_back(p)
                         else:
                             msg = f"the worker died while solving this point ({type(exc).__name__}: {exc})"
                             batch.append((p, [failed_row(j, "lost", msg, time.perf_counter(), "")
@@ -266,14 +287,17 @@ def _drive(sweep: Sweep, todo: list[Point], executor: Any, store: Store, run_id:
                     mean = sum(times) / len(times)
                     per_point[0] = mean if math.isnan(per_point[0]) else 0.5 * (per_point[0] + mean)
             if executor.broken(exceptions(finished)):
-                queue.extend(p for chunk in inflight.values() for p in chunk)  # a fresh pool solves what is left
+                for chunk, lane in inflight.values():   # a fresh pool solves what is left
+                    for p in chunk:
+                        plan.put_back(p)
+                    free.append(lane)
                 inflight.clear()
                 executor.restart()
             if batch:
                 remember(batch)
                 refill()      # the freed slots work while these rows are written
                 pending.extend(batch)
-            if pending and (not (queue or inflight) or time.perf_counter() - last_write[0] >= WRITE_EVERY_S):
+            if pending and (not (plan or inflight) or time.perf_counter() - last_write[0] >= WRITE_EVERY_S):
                 flush()
     except BaseException:
         try:
