@@ -231,9 +231,11 @@ def _cmd_solve(args: argparse.Namespace) -> int:
 
         show = display.console()
         show.print(f"[bold]synth solve[/] {problem.name} — method {args.method}")
-    result = solve(problem, method=args.method, simulate=not args.no_simulate)
-    if args.method == "optimize" and not args.no_sensitivity:
-        result = _with_sensitivity(problem, result, show)
+    sensitivity = args.method == "optimize" and not args.no_sensitivity
+    # with the sensitivity, the simulation runs beside its re-solves (on two cores; same values)
+    result = solve(problem, method=args.method, simulate=not args.no_simulate and not sensitivity)
+    if sensitivity:
+        result = _with_sensitivity(problem, result, show, simulate=not args.no_simulate)
     out_dir = args.out or Path("results") / problem.name
     data = result.to_json()
     data["command"] = ["synth", *sys.argv[1:]]
@@ -252,23 +254,16 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     return EXIT_OK if result.verified else EXIT_NO_DESIGN
 
 
-def _with_sensitivity(problem: Any, result: Any, show: Any) -> Any:
-    """``result`` with each verified joint's sensitivity and robustness curve
-    (:func:`synth.sensitivity.timed_analyse`); prints the re-solves' total time."""
-    from dataclasses import replace
+def _with_sensitivity(problem: Any, result: Any, show: Any, simulate: bool = False) -> Any:
+    """``result`` with each verified joint's sensitivity and robustness curve, and with
+    ``simulate`` its simulation too, run beside the re-solves (:func:`synth.sensitivity.with_analyses`);
+    prints the re-solves' total time."""
+    from synth.sensitivity import with_analyses
 
-    from synth.sensitivity import timed_analyse
-
-    joints, seconds, solves = [], 0.0, 0
-    for j in result.joints:
-        if j.verified:
-            a = timed_analyse(problem, j)
-            seconds, solves = seconds + a.seconds, solves + a.solves
-            j = replace(j, sensitivity=a.sensitivity, robustness_curve=a.curve)
-        joints.append(j)
+    result, solves, seconds = with_analyses(problem, result, simulate=simulate)
     if show is not None and solves:
         show.print(f"sensitivity: {solves} re-solves in {seconds:.1f} s")
-    return replace(result, joints=tuple(joints))
+    return result
 
 
 REPORT_SET = ("report.html", "report.md", "report.json", "report_figures")

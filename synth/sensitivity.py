@@ -19,22 +19,29 @@ the design's gains when :func:`~synth.pipeline.solve_joint` accepts ``start=``, 
 optimizer's quick warm path (``quick=True``: one IPOPT start from the design, no coarse screen;
 the fuller warm path only when that start is not certified).  The curve is chained: each level
 starts from the design of its neighbouring level nearer the problem's own uncertainty (the
-design's), so every step is a small one.
+design's), so every step is a small one.  The re-solves are independent jobs (each change, and
+each of the curve's two chains): :func:`analyse_joints` runs them on two cores through
+:func:`synth.forked.run`, a forked child (a copy of this process: the same compiled problems and
+remembered IPOPT points) taking part of them; the values are those of the serial run.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Callable, Sequence
 
+from synth import forked
 from synth.pipeline import solve_joint
-from synth.result import JointResult
+from synth.result import DesignResult, JointResult
 from synth.spec.problem import Joint, Problem, gain_bounds
 
-__all__ = ["CURVE_UNCERTAINTY", "DAMPING_FACTOR", "ON_BOUND_REL", "RATE_FACTOR", "Analysis", "Change",
-           "analyse", "changed_joint", "changes", "curve_chains", "joint_path", "resolve", "timed_analyse"]
+__all__ = ["CURVE_UNCERTAINTY", "DAMPING_FACTOR", "FORK_HEAD_START", "ON_BOUND_REL", "RATE_FACTOR",
+           "SIMULATION_WEIGHT", "WEIGHTS", "Analysis", "Change", "Jobs", "analyse", "analyse_joints", "analysis_jobs",
+           "changed_joint", "changes", "curve_chains", "joint_path", "resolve", "timed_analyse", "with_analyses"]
 
 DAMPING_FACTOR = 1.5
 """Factor applied to each arm's damping."""
@@ -44,6 +51,13 @@ ON_BOUND_REL = 1e-6
 """Relative distance at which a gain counts as sitting on its bound."""
 CURVE_UNCERTAINTY: tuple[float, ...] = (0.0, 0.08, 0.16, 0.24, 0.32, 0.40)
 """Damping uncertainties of the price-of-robustness curve."""
+WEIGHTS = {"robot.master.damping": 0.5, "robot.slave.damping": 0.4, "controller.rate_hz": 1.8,
+           "other": 1.0, "curve level": 1.0}
+"""Expected cost of each re-solve (a curve chain: per level), relative, measured on problems/davinci_psm.yaml."""
+SIMULATION_WEIGHT = 3.0
+"""Expected cost of a joint's time-domain verification (its first run loads the compiled kernel), same units."""
+FORK_HEAD_START = 0.1
+"""The forked child's start-up, in units of :data:`WEIGHTS`."""
 
 
 @dataclass(frozen=True)
@@ -206,6 +220,11 @@ def _rank(entry: dict[str, Any]) -> tuple[int, float]:
 def timed_analyse(problem: Problem, joint_result: JointResult) -> Analysis:
     """:func:`analyse` with the wall time and number of re-solves.
 
+    The re-solves are independent jobs (each change, and each of the curve's two chains:
+    :func:`analysis_jobs`), run on two cores by :func:`synth.forked.run` where the machine
+    allows it (:func:`analyse_joints`); the values are those of running them one after the
+    other here.
+
     Parameters
     ----------
     problem : Problem
@@ -216,33 +235,172 @@ def timed_analyse(problem: Problem, joint_result: JointResult) -> Analysis:
     -------
     Analysis
     """
+    return analyse_joints(problem, [joint_result])[0][0]
+
+
+def analyse_joints(problem: Problem, joint_results: Sequence[JointResult],
+                   here: Sequence[tuple[Callable[[], Any], float]] = ()) -> tuple[list[Analysis], list[Any]]:
+    """Every joint's analysis, and the values of other jobs run first and in this process, in ONE
+    :func:`synth.forked.run` (a forked child takes part of the re-solves, this process the rest).
+
+    Parameters
+    ----------
+    problem : Problem
+    joint_results : sequence of JointResult
+        Joints of ``problem`` (an unverified one gets an empty analysis).
+    here : sequence of (callable, float)
+        Other independent jobs and their costs in units of :data:`WEIGHTS` (e.g. the CLI's
+        simulation, whose compiled kernel the reports need in this process afterwards); in a
+        serial run they come first.
+
+    Returns
+    -------
+    analyses : list of Analysis
+        One per joint; each ``seconds`` is the wall time of the whole run.
+    values : list
+        The values of ``here``'s jobs.
+    """
     t0 = time.perf_counter()
+    plans = [analysis_jobs(problem, jr) for jr in joint_results]
+    jobs = [job for job, _ in here] + [job for p in plans for job in p.jobs]
+    weights = [float(w) for _, w in here] + [w for p in plans for w in p.weights]
+    outs = forked.run(jobs, weights, head_start=FORK_HEAD_START, here=range(len(here)))
+    seconds = time.perf_counter() - t0
+    at, analyses = len(here), []
+    for p in plans:
+        analyses.append(p.finish(outs[at: at + len(p.jobs)], seconds))
+        at += len(p.jobs)
+    return analyses, outs[: len(here)]
+
+
+def with_analyses(problem: Problem, result: DesignResult, simulate: bool = False) -> tuple[DesignResult, int, float]:
+    """``result`` with each verified joint's sensitivity and robustness curve and, with
+    ``simulate``, its time-domain verification (for a ``result`` solved without it).
+
+    With ``simulate``, the simulations and every joint's re-solves are the independent jobs of
+    ONE :func:`analyse_joints` run: the simulations in this process (the reports need its compiled
+    kernel afterwards), the re-solves shared with a forked child.  Without it,
+    :func:`timed_analyse` for each joint.  The values are the serial ones either way.
+
+    Parameters
+    ----------
+    problem : Problem
+    result : DesignResult
+        ``solve``'s result (with ``simulate``: solved with ``simulate=False``).
+    simulate : bool
+        Also run :func:`synth.sim.experiments.verification_metrics` on each verified design.
+
+    Returns
+    -------
+    tuple of (DesignResult, int, float)
+        The result, the number of re-solves and their wall time in seconds.
+    """
+    t0 = time.perf_counter()
+    verified = [j for j in result.joints if j.verified]
+    sims: list[Any] = [None] * len(verified)
+    if simulate:
+        from synth.sim.experiments import verification_metrics
+
+        jobs = [(functools.partial(verification_metrics, problem, _joint(problem, j.name), j.gains), SIMULATION_WEIGHT)
+                for j in verified]
+        analyses, sims = analyse_joints(problem, verified, here=jobs)
+    else:
+        analyses = [timed_analyse(problem, j) for j in verified]
+    done = {j.name: dataclasses.replace(j, sensitivity=a.sensitivity, robustness_curve=a.curve,
+                                        **({"simulation": sim} if simulate else {}))
+            for j, a, sim in zip(verified, analyses, sims)}
+    joints = tuple(done.get(j.name, j) for j in result.joints)
+    return (dataclasses.replace(result, joints=joints), sum(a.solves for a in analyses),
+            time.perf_counter() - t0)
+
+
+def _joint(problem: Problem, name: str) -> Joint:
+    return next(j for j in problem.joints if j.name == name)
+
+
+@dataclass(frozen=True)
+class Jobs:
+    """The re-solves of one joint as independent jobs, and how their values make an :class:`Analysis`.
+
+    Attributes
+    ----------
+    jobs : list of callable
+        One per change (its entry) and one per non-empty curve chain (its points); picklable values.
+    weights : list of float
+        Their expected costs (:data:`WEIGHTS`), for :func:`synth.forked.split`.
+    n_changes : int
+        How many of ``jobs`` are changes (they come first).
+    """
+
+    jobs: list[Callable[[], Any]]
+    weights: list[float]
+    n_changes: int
+
+    def finish(self, outs: list[Any], seconds: float) -> Analysis:
+        """The analysis from the jobs' values (in job order).
+
+        Parameters
+        ----------
+        outs : list
+            ``[job() for job in self.jobs]``.
+        seconds : float
+            Wall time of the re-solves.
+
+        Returns
+        -------
+        Analysis
+        """
+        if not self.jobs:
+            return Analysis([], [], 0.0, 0)
+        entries = sorted(outs[: self.n_changes], key=_rank)
+        points: dict[float, dict[str, Any]] = {}
+        for chain in outs[self.n_changes:]:
+            points.update({p["uncertainty"]: p for p in chain})
+        curve = [points[u] for u in CURVE_UNCERTAINTY]
+        return Analysis(entries, curve, seconds, self.n_changes + len(curve))
+
+
+def analysis_jobs(problem: Problem, joint_result: JointResult) -> Jobs:
+    """The re-solves of :func:`timed_analyse` as independent jobs (none for an unverified joint).
+
+    Parameters
+    ----------
+    problem : Problem
+    joint_result : JointResult
+        A solved joint of ``problem``.
+
+    Returns
+    -------
+    Jobs
+    """
     if not joint_result.verified:
-        return Analysis([], [], 0.0, 0)
-    joint = next(j for j in problem.joints if j.name == joint_result.name)
+        return Jobs([], [], 0)
+    joint = _joint(problem, joint_result.name)
     start = joint_result.gains
     base = joint_result.objective
     gains = start.as_dict()  # type: ignore[union-attr]
-    entries = []
-    solves = 0
-    for ch in changes(joint, gains):
+
+    def change(ch: Change) -> dict[str, Any]:
         new = resolve(problem, changed_joint(joint, ch), start)
-        solves += 1
-        entries.append(_entry(joint_path(problem, joint, ch.path), ch.value, new, base))
-    entries.sort(key=_rank)
-    points: dict[float, dict[str, Any]] = {}
-    for chain in curve_chains(float(joint.robot.uncertainty.damping)):
-        prev = start
-        for u in chain:
+        return _entry(joint_path(problem, joint, ch.path), ch.value, new, base)
+
+    def chain(levels: tuple[float, ...]) -> list[dict[str, Any]]:
+        prev, points = start, []
+        for u in levels:
             unc = joint.robot.uncertainty.model_copy(update={"damping": u})
             new = resolve(problem, changed_joint(joint, Change("robot.uncertainty", unc)), prev)
-            solves += 1
             ok = new.verified and math.isfinite(new.objective)
-            points[u] = {"uncertainty": u, "objective": _num(new.objective) if ok else None,
-                         "inertia_cancellation": _num(new.inertia_cancellation) if ok else None}
+            points.append({"uncertainty": u, "objective": _num(new.objective) if ok else None,
+                           "inertia_cancellation": _num(new.inertia_cancellation) if ok else None})
             prev = new.gains if ok and new.gains is not None else prev
-    curve = [points[u] for u in CURVE_UNCERTAINTY]
-    return Analysis(entries, curve, time.perf_counter() - t0, solves)
+        return points
+
+    chs = changes(joint, gains)
+    chains = [c for c in curve_chains(float(joint.robot.uncertainty.damping)) if c]
+    jobs: list[Callable[[], Any]] = [functools.partial(change, ch) for ch in chs]
+    jobs += [functools.partial(chain, c) for c in chains]
+    weights = [WEIGHTS.get(ch.path, WEIGHTS["other"]) for ch in chs] + [WEIGHTS["curve level"] * len(c) for c in chains]
+    return Jobs(jobs, weights, len(chs))
 
 
 def curve_chains(design_uncertainty: float) -> tuple[tuple[float, ...], tuple[float, ...]]:

@@ -1,0 +1,268 @@
+"""Independent jobs on two cores: a forked child runs part of them while this process runs the rest.
+
+:func:`run` takes a list of jobs (callables without arguments) and returns their values in
+order, exactly what running them one after the other here would return.  Where it can, it forks
+once: the child (a copy of this process: its imports, compiled problems and caches, so a job
+starts from the same state on either side) runs about half of the jobs, balanced by their
+expected costs (:func:`split`), and sends each value back through a pipe as soon as it has it
+(pickled); this process runs the others meanwhile.  Whatever the child does not deliver (a job
+that raised there, a child that died, was killed or is overdue) is run here afterwards, so an
+exception is raised here as in a serial run and the values are the serial ones in every case.
+
+It runs everything here instead when forking cannot pay or is unsafe: :data:`PARALLEL` is off,
+there are fewer than two jobs, ``os.fork`` is missing, only one CPU is available, this is not the
+main thread, another :func:`run` is already active in this process (no grandchildren, no third
+process on two cores), or the machine is busy (:func:`idle_cpu`, by the 1-minute load average:
+on a busy machine the child would only compete with this process).
+
+The child resets SIGINT and SIGTERM to their defaults and lets go of the parent's signal wake-up
+pipe, asks the kernel to kill it when this process dies (Linux ``PR_SET_PDEATHSIG``: a parent
+that leaves through ``os._exit`` leaves no orphan), runs an optional ``setup`` hook, and leaves
+through ``os._exit`` (none of the parent's clean-up runs twice).  An exception or interrupt here
+(SIGINT, or SIGTERM made one by the CLI) kills the child and waits for it before it propagates.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import signal
+import struct
+import threading
+import time
+from typing import Any, Callable, Sequence
+
+__all__ = ["GRACE_FACTOR", "GRACE_S", "PARALLEL", "cpus", "idle_cpu", "run", "should_fork", "split"]
+
+PARALLEL = True
+"""Fork a child for part of the jobs when the machine allows it (switch off for a serial reference)."""
+GRACE_S = 2.0
+"""Seconds the child is given beyond the expected time of its share once this process is done."""
+GRACE_FACTOR = 4.0
+"""The expected time of the child's share, from this process's own pace, times this factor."""
+
+_FRAME = struct.Struct("<Q")
+_active = False   # a run is forking in this process (or this is a child): nested runs stay serial
+
+
+def cpus() -> int:
+    """CPUs this process may run on.
+
+    Returns
+    -------
+    int
+    """
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def idle_cpu() -> bool:
+    """A CPU is mostly free for a child: the 1-minute load (this process counts ~1) leaves at least half of one idle.
+
+    Returns
+    -------
+    bool
+    """
+    try:
+        return os.getloadavg()[0] < cpus() - 0.5
+    except OSError:  # pragma: no cover - no load average
+        return True
+
+
+def should_fork(n_jobs: int) -> bool:
+    """Whether :func:`run` would fork for ``n_jobs`` jobs now.
+
+    Parameters
+    ----------
+    n_jobs : int
+        Number of jobs.
+
+    Returns
+    -------
+    bool
+    """
+    return (PARALLEL and n_jobs >= 2 and not _active and hasattr(os, "fork") and cpus() >= 2
+            and threading.current_thread() is threading.main_thread() and idle_cpu())
+
+
+def split(weights: Sequence[float], head_start: float = 0.0, here: Sequence[int] = ()) -> tuple[list[int], list[int]]:
+    """Indices of the jobs this process runs and of those the child runs, balanced by ``weights``.
+
+    The jobs ``here`` stay in this process; the others go longest first, each to the lighter
+    side (this side on a tie); the child starts ``head_start`` behind (its fork and set-up).
+
+    Parameters
+    ----------
+    weights : sequence of float
+        Expected cost of each job (any unit).
+    head_start : float
+        The child's start-up, in the same unit.
+    here : sequence of int
+        Jobs that must run in this process (e.g. what they load is needed here afterwards).
+
+    Returns
+    -------
+    tuple of list of int
+        ``(here, child)``, each in increasing order.
+    """
+    pinned = set(here)
+    load = [sum(float(weights[i]) for i in pinned), float(head_start)]
+    sides: tuple[list[int], list[int]] = (list(pinned), [])
+    for i in sorted((i for i in range(len(weights)) if i not in pinned), key=lambda i: -float(weights[i])):
+        side = 0 if load[0] <= load[1] else 1
+        sides[side].append(i)
+        load[side] += float(weights[i])
+    return sorted(sides[0]), sorted(sides[1])
+
+
+def _die_with_parent(parent: int) -> None:
+    """Ask Linux to SIGKILL this child when its parent dies; leave now if it already has."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL), 0, 0, 0)   # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):  # pragma: no cover - not Linux
+        pass
+    if os.getppid() != parent:  # pragma: no cover - the parent died before prctl
+        os._exit(1)
+
+
+def _child(jobs: Sequence[Callable[[], Any]], mine: list[int], w: int, parent: int,
+           setup: Callable[[], None] | None) -> None:  # pragma: no cover - runs in the child
+    """The forked child: run ``mine``, send one ``(index, value)`` frame per job that returned, exit."""
+    code = 1
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_DFL)    # the parent handles interrupts and kills the child
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        try:
+            signal.set_wakeup_fd(-1)                      # the parent's watchdog pipe is not the child's
+        except ValueError:
+            pass
+        _die_with_parent(parent)
+        if setup is not None:
+            setup()
+        with os.fdopen(w, "wb", buffering=0) as pipe:
+            for i in mine:
+                try:
+                    value = jobs[i]()
+                    data = pickle.dumps((i, value), protocol=pickle.HIGHEST_PROTOCOL)
+                except Exception:   # not delivered: the parent runs it again and raises it there
+                    continue
+                pipe.write(_FRAME.pack(len(data)) + data)
+        code = 0
+    finally:
+        os._exit(code)
+
+
+def _frames(data: bytes) -> dict[int, Any]:
+    """The complete ``(index, value)`` frames of ``data`` (a frame cut short by the child's death is dropped)."""
+    got: dict[int, Any] = {}
+    at = 0
+    while at + _FRAME.size <= len(data):
+        (n,) = _FRAME.unpack_from(data, at)
+        if at + _FRAME.size + n > len(data):
+            break
+        i, value = pickle.loads(data[at + _FRAME.size: at + _FRAME.size + n])   # our own fork wrote it
+        got[i] = value
+        at += _FRAME.size + n
+    return got
+
+
+def _kill(pid: int) -> None:
+    try:
+        os.kill(pid, signal.SIGKILL)
+    except OSError:
+        pass
+    try:
+        os.waitpid(pid, 0)
+    except OSError:  # pragma: no cover - already reaped
+        pass
+
+
+def run(jobs: Sequence[Callable[[], Any]], weights: Sequence[float] | None = None, *,
+        setup: Callable[[], None] | None = None, head_start: float = 0.0, here: Sequence[int] = (),
+        fork: bool | None = None) -> list[Any]:
+    """Run independent ``jobs``, in parallel with one forked child when possible; values in job order.
+
+    Parameters
+    ----------
+    jobs : sequence of callable
+        Each takes no argument; its value must pickle to come back from the child.
+    weights : sequence of float, optional
+        Expected cost of each job (default: all equal), for :func:`split`.
+    setup : callable, optional
+        Run in the child before its jobs (e.g. re-open files whose offsets the fork shares); if
+        it raises, the child delivers nothing.
+    head_start : float
+        The child's start-up in the unit of ``weights``.
+    here : sequence of int
+        Jobs that always run in this process.
+    fork : bool, optional
+        Fork or not; by default :func:`should_fork`.  Even when true, never from another thread,
+        inside another run or without ``os.fork``.
+
+    Returns
+    -------
+    list
+        ``[job() for job in jobs]``, the same values as that serial run.
+    """
+    global _active
+    jobs = list(jobs)
+    cost = [1.0] * len(jobs) if weights is None else [float(x) for x in weights]
+    if len(cost) != len(jobs):
+        raise ValueError(f"weights: {len(cost)} given for {len(jobs)} jobs")
+    wanted = should_fork(len(jobs)) if fork is None else fork
+    if (not wanted or len(jobs) < 2 or _active or not hasattr(os, "fork")
+            or threading.current_thread() is not threading.main_thread()):
+        return [job() for job in jobs]
+    mine, there = split(cost, head_start, here)
+    if not there:
+        return [job() for job in jobs]
+    r, w = os.pipe()
+    parent = os.getpid()
+    try:
+        pid = os.fork()
+    except OSError:  # no process to spare: everything here
+        os.close(r), os.close(w)
+        return [job() for job in jobs]
+    if pid == 0:  # pragma: no cover - the child leaves through os._exit
+        _active = True
+        os.close(r)
+        _child(jobs, there, w, parent, setup)
+    os.close(w)
+    _active = True
+    chunks: list[bytes] = []
+
+    def drain() -> None:   # read as the child writes: a full pipe would stall it until this side is done
+        while chunk := os.read(r, 1 << 20):
+            chunks.append(chunk)
+
+    reader = threading.Thread(target=drain, daemon=True, name="synth-forked-reader")
+    reader.start()
+    done: dict[int, Any] = {}
+    try:
+        t0 = time.perf_counter()
+        for i in mine:
+            done[i] = jobs[i]()
+        pace = (time.perf_counter() - t0) / max(sum(cost[i] for i in mine), 1e-12)
+        reader.join(GRACE_S + GRACE_FACTOR * pace * sum(cost[i] for i in there))
+        if reader.is_alive():   # overdue (stuck, or starved on a machine that became busy): its jobs run here
+            os.kill(pid, signal.SIGKILL)
+            reader.join()
+        os.waitpid(pid, 0)
+        pid = 0
+    except BaseException:
+        if pid:
+            _kill(pid)
+        reader.join()
+        raise
+    finally:
+        _active = False
+        if not reader.is_alive():
+            os.close(r)
+    got = _frames(b"".join(chunks))
+    for i in there:
+        done[i] = got[i] if i in got else jobs[i]()
+    return [done[i] for i in range(len(jobs))]
