@@ -9,6 +9,11 @@ after one untimed warm-up run (numba's on-disk cache and matplotlib's font cache
 * the baseline, measured in the same run: ``python -c "import numpy"`` (the start-up every command
   pays), so the ratios compare machines and loads;
 * the issue's goals (#12): the whole command ≤ 2.0 s, and ≤ 1.0 s with ``--no-simulate --no-report``;
+* two cores (synth/forked.py: the sensitivity re-solves and the simulation, then the report
+  figures, shared with a forked child): the default command with forking switched off
+  (``synth.forked.PARALLEL = False``) against forking forced whatever the load, alternated
+  ``REPEAT`` times in the same run, medians and their ratio (on a machine whose other core is
+  busy the ratio tends to 1: there is no idle core to gain);
 * one ``--no-sensitivity`` run split into phases, timed inside the subprocess by wrapping the
   functions the CLI calls (start-up and the first imports; load; the search and certificate; the
   simulation, numba's start-up included; report content, figures and the three writes; the tables).
@@ -40,6 +45,13 @@ VARIANTS: tuple[tuple[str, tuple[str, ...], float | None], ...] = (
     ("solve --no-simulate --no-report --no-sensitivity", ("--no-simulate", "--no-report", "--no-sensitivity"), 1.0),
 )
 """(label, extra arguments, the issue's goal in seconds)."""
+
+FORKING = {
+    "forking off": "import synth.forked as f; f.PARALLEL = False",
+    "forking forced": "import synth.forked as f; f.idle_cpu = lambda: True",
+}
+"""The two-cores comparison: what each variant sets before running the CLI's main()."""
+WRAP = "import sys\n{setup}\nimport synth.cli as cli\nsys.exit(cli.main(sys.argv[1:]))"
 
 # The phase probe: runs the CLI's main() in this subprocess with the functions it calls wrapped.
 PROBE = r"""
@@ -107,6 +119,18 @@ def _phases(out: Path) -> dict[str, list[float]]:
     return json.loads(line.removeprefix("PHASES "))
 
 
+def _two_cores(py: str, out: Path) -> None:
+    """Print the default command with forking off against forking forced, alternated."""
+    runs: dict[str, list[float]] = {k: [] for k in FORKING}
+    for _ in range(REPEAT):
+        for label, setup in FORKING.items():
+            runs[label].append(_wall([py, "-c", WRAP.format(setup=setup), "solve", PROBLEM, "--out", str(out)]))
+    off, on = (statistics.median(runs[k]) for k in FORKING)
+    print(f"two cores (synth/forked.py), the default command, alternated, median of {REPEAT}: forking off {off:.3f} s, "
+          f"forced {on:.3f} s, ratio {on / off:.2f}  (runs off {', '.join(f'{r:.2f}' for r in runs['forking off'])}; "
+          f"forced {', '.join(f'{r:.2f}' for r in runs['forking forced'])}); load average now {_load()}")
+
+
 def run() -> None:
     """Print the end-to-end figures (one run of the whole benchmark)."""
     py = sys.executable
@@ -125,6 +149,7 @@ def run() -> None:
             verdict = "" if goal is None else f"  goal ≤ {goal:.1f} s: {'met' if t <= goal else 'not met'}"
             print(f"  {label:<52} {t:7.3f} s  {t / base:5.1f}× baseline  (runs {', '.join(f'{r:.2f}' for r in runs)})"
                   f"{verdict}")
+        _two_cores(py, out)
         phases = _phases(Path(tmp) / "phases")
     wall, cpu = phases.pop("in the process")
     print(f"phases of one `solve --no-sensitivity` run, timed inside the process (wall and CPU s; {wall:.3f} s, "
