@@ -240,9 +240,9 @@ def run(jobs: Sequence[Callable[[], Any]], weights: Sequence[float] | None = Non
             chunks.append(chunk)
 
     reader = threading.Thread(target=drain, daemon=True, name="synth-forked-reader")
-    reader.start()
     done: dict[int, Any] = {}
     try:
+        reader.start()
         t0 = time.perf_counter()
         for i in mine:
             done[i] = jobs[i]()
@@ -255,13 +255,13 @@ def run(jobs: Sequence[Callable[[], Any]], weights: Sequence[float] | None = Non
         pid = 0
     except BaseException:
         if pid:
-            _kill(pid)
-        reader.join()
+            _kill(pid)          # its end of the pipe closes: the reader sees the end
+        if reader.is_alive():
+            reader.join()
         raise
     finally:
         _active = False
-        if not reader.is_alive():
-            os.close(r)
+        os.close(r)
     got = _frames(b"".join(chunks))
     for i in there:
         done[i] = got[i] if i in got else jobs[i]()
