@@ -51,17 +51,25 @@ def _in_fork(fn: Callable[[], Any]) -> Any:
     return pickle.loads(data)
 
 
+def _children_cpu() -> float:
+    """CPU seconds of this process's finished children (a forked child is reaped by synth.forked)."""
+    import resource
+
+    u = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return u.ru_utime + u.ru_stime
+
+
 def _two_cores(problem: Any, jr: Any) -> list[str]:
     """Serial against forked analysis, alternated in fresh forks; lines to print."""
     from synth import forked
     from synth.sensitivity import timed_analyse
 
-    def analysis(parallel: bool) -> tuple[float, float, Any, Any]:
+    def analysis(parallel: bool) -> tuple[float, float, float, Any, Any]:
         forked.PARALLEL = parallel
         forked.idle_cpu = lambda: True   # measure the forked path whatever the load
-        t, c = time.perf_counter(), time.process_time()
+        t, c, k = time.perf_counter(), time.process_time(), _children_cpu()
         a = timed_analyse(problem, jr)
-        return time.perf_counter() - t, time.process_time() - c, a.sensitivity, a.curve
+        return time.perf_counter() - t, time.process_time() - c, _children_cpu() - k, a.sensitivity, a.curve
 
     runs: dict[bool, list[tuple[float, float, Any, Any]]] = {False: [], True: []}
     loads = [os.getloadavg()[0]]
@@ -73,13 +81,17 @@ def _two_cores(problem: Any, jr: Any) -> list[str]:
     par = statistics.median(r[0] for r in runs[True])
     c_ser = statistics.median(r[1] for r in runs[False])
     c_par = statistics.median(r[1] for r in runs[True])
-    same = all(r[2:] == runs[False][0][2:] for r in runs[False] + runs[True])
+    c_kid = statistics.median(r[2] for r in runs[True])
+    same = all(r[3:] == runs[False][0][3:] for r in runs[False] + runs[True])
     return [
         f"two cores (synth/forked.py): sensitivity serial {ser:.2f} s, shared with a forked child {par:.2f} s wall, "
         f"ratio {par / ser:.2f} (median of {PAIRS} alternated pairs; runs serial "
         f"{', '.join(f'{r[0]:.2f}' for r in runs[False])}, forked {', '.join(f'{r[0]:.2f}' for r in runs[True])}); "
-        f"this process's CPU {c_ser:.2f} s against {c_par:.2f} s; values equal to the serial run: {same}; "
-        f"load average {min(loads):.2f}–{max(loads):.2f} on {os.cpu_count()} cores (another busy core makes the ratio ~1)",
+        f"values equal to the serial run: {same}; load average {min(loads):.2f}–{max(loads):.2f} on {os.cpu_count()} "
+        f"cores (another busy core makes the wall ratio ~1)",
+        f"  the same by CPU time (what two idle cores would take): serial {c_ser:.2f} s; forked: this process "
+        f"{c_par:.2f} s, the child {c_kid:.2f} s, the longer of the two {max(c_par, c_kid):.2f} s, ratio "
+        f"{max(c_par, c_kid) / c_ser:.2f} (total CPU {c_par + c_kid:.2f} s: the fork's own cost)",
     ]
 
 
