@@ -32,6 +32,8 @@ import threading
 import time
 from typing import Any, Callable, Sequence
 
+from synth.files import signals_held
+
 __all__ = ["GRACE_FACTOR", "GRACE_S", "PARALLEL", "cpus", "idle_cpu", "run", "should_fork", "split"]
 
 PARALLEL = True
@@ -156,6 +158,12 @@ def _child(jobs: Sequence[Callable[[], Any]], mine: list[int], w: int, parent: i
         os._exit(code)
 
 
+def _drain(r: int, chunks: list[bytes]) -> None:
+    """Read the pipe as the child writes (a full pipe would stall it until this side is done)."""
+    while chunk := os.read(r, 1 << 20):
+        chunks.append(chunk)
+
+
 def _frames(data: bytes) -> dict[int, Any]:
     """The complete ``(index, value)`` frames of ``data`` (a frame cut short by the child's death is dropped)."""
     got: dict[int, Any] = {}
@@ -221,40 +229,39 @@ def run(jobs: Sequence[Callable[[], Any]], weights: Sequence[float] | None = Non
     if not there:
         return [job() for job in jobs]
     r, w = os.pipe()
-    parent = os.getpid()
-    try:
-        pid = os.fork()
-    except OSError:  # no process to spare: everything here
-        os.close(r), os.close(w)
-        return [job() for job in jobs]
-    if pid == 0:  # pragma: no cover - the child leaves through os._exit
-        _active = True
-        os.close(r)
-        _child(jobs, there, w, parent, setup)
-    os.close(w)
-    _active = True
+    parent, pid, reaped = os.getpid(), -1, False
     chunks: list[bytes] = []
-
-    def drain() -> None:   # read as the child writes: a full pipe would stall it until this side is done
-        while chunk := os.read(r, 1 << 20):
-            chunks.append(chunk)
-
-    reader = threading.Thread(target=drain, daemon=True, name="synth-forked-reader")
+    reader = threading.Thread(target=_drain, args=(r, chunks), daemon=True, name="synth-forked-reader")
     done: dict[int, Any] = {}
+    _active = True
     try:
-        reader.start()
+        with signals_held():   # a signal inside the fork's own (Python) hooks would be lost: raised on leaving
+            try:
+                pid = os.fork()
+            except OSError:   # no process to spare: everything here
+                pid = -1
+            if pid == 0:  # pragma: no cover - the child leaves through os._exit
+                os.close(r)
+                _child(jobs, there, w, parent, setup)
+        os.close(w)
+        w = -1
+        if pid < 0:
+            mine, there = list(range(len(jobs))), []
+        else:
+            reader.start()
         t0 = time.perf_counter()
         for i in mine:
             done[i] = jobs[i]()
-        pace = (time.perf_counter() - t0) / max(sum(cost[i] for i in mine), 1e-12)
-        reader.join(GRACE_S + GRACE_FACTOR * pace * sum(cost[i] for i in there))
-        if reader.is_alive():   # overdue (stuck, or starved on a machine that became busy): its jobs run here
-            os.kill(pid, signal.SIGKILL)
-            reader.join()
-        os.waitpid(pid, 0)
-        pid = 0
+        if pid > 0:
+            pace = (time.perf_counter() - t0) / max(sum(cost[i] for i in mine), 1e-12)
+            reader.join(GRACE_S + GRACE_FACTOR * pace * sum(cost[i] for i in there))
+            if reader.is_alive():   # overdue (stuck, or starved on a machine that became busy): its jobs run here
+                os.kill(pid, signal.SIGKILL)
+                reader.join()
+            os.waitpid(pid, 0)
+            reaped = True
     except BaseException:
-        if pid:
+        if pid > 0 and not reaped:
             _kill(pid)          # its end of the pipe closes: the reader sees the end
         if reader.is_alive():
             reader.join()
@@ -262,6 +269,8 @@ def run(jobs: Sequence[Callable[[], Any]], weights: Sequence[float] | None = Non
     finally:
         _active = False
         os.close(r)
+        if w >= 0:
+            os.close(w)
     got = _frames(b"".join(chunks))
     for i in there:
         done[i] = got[i] if i in got else jobs[i]()

@@ -3,11 +3,13 @@
 Every path is checked by what it returns and by which process ran each job (the jobs return
 their pid): a child that takes part, a job that fails only in the child or everywhere, a child
 that dies before or in the middle of its share, an overdue child, the serial fallbacks, and an
-interrupt (in-process and a real SIGINT to a subprocess), which must leave no child behind.
+interrupt (in-process, a real SIGINT to a subprocess, and ``solve`` interrupted while a forked
+child runs part of its sensitivity re-solves), which must leave no child behind.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -16,7 +18,7 @@ import textwrap
 import threading
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 import pytest
 
@@ -36,6 +38,13 @@ def forking(monkeypatch: pytest.MonkeyPatch) -> None:
 
 def _where(tag: Any) -> tuple[Any, int]:
     return tag, os.getpid()
+
+
+def _mark(path: Path) -> None:
+    """Write this process's pid to ``path`` at once (a reader never sees it half-written)."""
+    tmp = path.with_suffix(f".{os.getpid()}")
+    tmp.write_text(str(os.getpid()))
+    os.replace(tmp, path)
 
 
 def _alive(pid: int) -> bool:
@@ -133,7 +142,7 @@ def test_a_job_failing_everywhere_raises_here_and_leaves_no_child(forking: None,
     marker = tmp_path / "child.pid"
 
     def child_pid() -> int:
-        marker.write_text(str(os.getpid()))
+        _mark(marker)
         return os.getpid()
 
     def fails() -> None:
@@ -172,7 +181,7 @@ def test_an_overdue_child_is_killed_and_its_jobs_run_here(forking: None, monkeyp
 
     def stuck() -> tuple[str, int]:
         if os.getpid() != PARENT:
-            marker.write_text(str(os.getpid()))
+            _mark(marker)
             time.sleep(600)
         return _where("here")
 
@@ -230,7 +239,7 @@ def test_an_interrupt_here_kills_the_child_first(forking: None, tmp_path: Path) 
     marker = tmp_path / "child.pid"
 
     def long_in_child() -> None:
-        marker.write_text(str(os.getpid()))
+        _mark(marker)
         time.sleep(600)
 
     def interrupted_here() -> None:
@@ -252,7 +261,8 @@ SCRIPT = textwrap.dedent("""
     forked.cpus = lambda: 2
     marker, how = sys.argv[1], sys.argv[2]
     def child():
-        open(marker, "w").write(str(os.getpid()))
+        open(marker + ".tmp", "w").write(str(os.getpid()))
+        os.replace(marker + ".tmp", marker)
         time.sleep(600)
     def here():
         if how == "exit":          # the CLI's watchdog leaves through os._exit: no clean-up runs
@@ -272,7 +282,7 @@ def test_no_child_outlives_an_interrupted_or_vanished_parent(tmp_path: Path, how
     marker = tmp_path / "child.pid"
     p = subprocess.Popen([sys.executable, "-c", SCRIPT, str(marker), how], cwd=REPO, start_new_session=True,
                          env={**os.environ, "PYTHONPATH": str(REPO)})
-    try:
+    with _reaped(p):
         deadline = time.monotonic() + 60
         while not marker.exists() or not marker.read_text():
             assert p.poll() is None or how == "exit", "the script ended before its child started"
@@ -287,9 +297,67 @@ def test_no_child_outlives_an_interrupted_or_vanished_parent(tmp_path: Path, how
         while _alive(child) and time.monotonic() < deadline:
             time.sleep(0.02)
         assert not _alive(child)
+
+
+@contextlib.contextmanager
+def _reaped(p: subprocess.Popen[bytes]) -> Iterator[None]:
+    """Whatever is left of ``p``'s session is killed on the way out."""
+    try:
+        yield
     finally:
         try:
             os.killpg(p.pid, signal.SIGKILL)
         except (ProcessLookupError, PermissionError):
             pass
         p.wait()
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        try:
+            out += [int(x) for x in (task / "children").read_text().split()]
+        except OSError:
+            pass
+    return out
+
+
+FORCED = ("import sys; import synth.forked as f; f.idle_cpu = lambda: True; f.cpus = lambda: 2; "
+          "import synth.cli as c; sys.exit(c.main(sys.argv[1:]))")
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_solve_interrupted_during_the_forked_re_solves_leaves_no_child(tmp_path: Path, sig: int) -> None:
+    """Exit 130 within 2 s (docs/problem-format.md), the previous result set kept byte for byte, no
+    child left; forking forced in the subprocess, the signal to the synth process alone as soon as
+    it has a child (the sensitivity's)."""
+    out = tmp_path / "out"
+    out.mkdir()
+    before = {n: f"previous {n}".encode() for n in ("result.json", "report.html", "report.md", "report.json")}
+    for n, data in before.items():
+        (out / n).write_bytes(data)
+    err = tmp_path / "err.txt"
+    with open(err, "wb") as f:
+        p = subprocess.Popen([sys.executable, "-c", FORCED, "solve", str(REPO / "problems" / "davinci_psm.yaml"),
+                              "--out", str(out)], cwd=REPO, stdout=subprocess.DEVNULL, stderr=f,
+                             start_new_session=True, env={**os.environ, "PYTHONPATH": str(REPO)})
+    with _reaped(p):
+        deadline = time.monotonic() + 300
+        while not (kids := _children(p.pid)):
+            assert p.poll() is None, f"the solve ended (exit {p.returncode}) before it forked: {err.read_text()[-2000:]}"
+            assert time.monotonic() < deadline, "no child within 300 s"
+            time.sleep(0.005)
+        sent = time.monotonic()
+        p.send_signal(sig)
+        p.wait(timeout=60)
+        seconds = time.monotonic() - sent
+        deadline = time.monotonic() + 5
+        while any(map(_alive, kids)) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        left = [k for k in kids if _alive(k)]
+    text = err.read_text()
+    assert p.returncode == 130, text
+    assert text.strip().splitlines()[-1] == "interrupted" and "Traceback" not in text
+    assert seconds <= 2.0, f"{seconds:.2f} s from the signal to the exit"
+    assert not left, f"the child outlived the run: {left}"
+    assert {n: (out / n).read_bytes() for n in before} == before
