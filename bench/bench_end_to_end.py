@@ -52,6 +52,31 @@ FORKING = {
 }
 """The two-cores comparison: what each variant sets before running the CLI's main()."""
 WRAP = "import sys\n{setup}\nimport synth.cli as cli\nsys.exit(cli.main(sys.argv[1:]))"
+# The two forked phases by CPU time: this process's and its (reaped) children's, per phase.
+CPU_PROBE = r"""
+import sys, time, json, resource
+{setup}
+import synth.cli as cli, synth.report.figures as figures
+laps = {{}}
+def kids():
+    u = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return u.ru_utime + u.ru_stime
+def wrap(mod, name, label):
+    f = getattr(mod, name)
+    def timed(*a, **k):
+        t, c, k0 = time.perf_counter(), time.process_time(), kids()
+        try:
+            return f(*a, **k)
+        finally:
+            w, c1, k1 = laps.get(label, (0.0, 0.0, 0.0))
+            laps[label] = (w + time.perf_counter() - t, c1 + time.process_time() - c, k1 + kids() - k0)
+    setattr(mod, name, timed)
+wrap(cli, "_with_sensitivity", "simulation + sensitivity")
+wrap(figures, "render", "report figures")
+code = cli.main(sys.argv[1:])
+sys.stderr.write("LAPS " + json.dumps(laps) + "\n")
+sys.exit(code)
+"""
 
 # The phase probe: runs the CLI's main() in this subprocess with the functions it calls wrapped.
 PROBE = r"""
@@ -129,6 +154,14 @@ def _two_cores(py: str, out: Path) -> None:
     print(f"two cores (synth/forked.py), the default command, alternated, median of {REPEAT}: forking off {off:.3f} s, "
           f"forced {on:.3f} s, ratio {on / off:.2f}  (runs off {', '.join(f'{r:.2f}' for r in runs['forking off'])}; "
           f"forced {', '.join(f'{r:.2f}' for r in runs['forking forced'])}); load average now {_load()}")
+    print("  the forked phases by CPU time, one run each (what two idle cores would take: the longer of this "
+          "process's and its child's; steady under load):")
+    for label, setup in FORKING.items():
+        proc = subprocess.run([py, "-c", CPU_PROBE.format(setup=setup), "solve", PROBLEM, "--out", str(out)],
+                              cwd=ROOT, check=True, capture_output=True, text=True)
+        laps = json.loads(next(x for x in proc.stderr.splitlines() if x.startswith("LAPS ")).removeprefix("LAPS "))
+        print(f"    {label:<16}" + "; ".join(f"{k} {w:.2f} s wall, CPU here {c:.2f} s + child {kc:.2f} s, longer "
+                                             f"{max(c, kc):.2f} s" for k, (w, c, kc) in laps.items()))
 
 
 def run() -> None:
