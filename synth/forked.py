@@ -12,8 +12,8 @@ exception is raised here as in a serial run and the values are the serial ones i
 It runs everything here instead when forking cannot pay or is unsafe: :data:`PARALLEL` is off,
 there are fewer than two jobs, ``os.fork`` is missing, only one CPU is available, this is not the
 main thread, another :func:`run` is already active in this process (no grandchildren, no third
-process on two cores), or the machine is busy (:func:`idle_cpu`, by the 1-minute load average:
-on a busy machine the child would only compete with this process).
+process on two cores), or the machine is busy (:func:`idle_cpu`, by the 1-minute load average
+and the tasks running right now: on a busy machine the child would only compete with this process).
 
 The child resets SIGINT and SIGTERM to their defaults and lets go of the parent's signal wake-up
 pipe, asks the kernel to kill it when this process dies (Linux ``PR_SET_PDEATHSIG``: a parent
@@ -61,16 +61,41 @@ def cpus() -> int:
 
 
 def idle_cpu() -> bool:
-    """A CPU is mostly free for a child: the 1-minute load (this process counts ~1) leaves at least half of one idle.
+    """A CPU is free for a child: the 1-minute load (this process counts ~1) leaves at least half of
+    one idle, and right now no other process's task is running on it (``/proc/loadavg``'s runnable
+    count less this process's own running threads: the average lags a process that has just started).
 
     Returns
     -------
     bool
     """
     try:
-        return os.getloadavg()[0] < cpus() - 0.5
+        if os.getloadavg()[0] >= cpus() - 0.5:
+            return False
     except OSError:  # pragma: no cover - no load average
         return True
+    others = _running_elsewhere()
+    return others is None or others <= cpus() - 2
+
+
+def _running_elsewhere(samples: int = 3) -> int | None:
+    """Tasks running or runnable outside this process, the least of ``samples`` looks 1 ms apart
+    (a kernel thread's moment on a CPU is not a busy machine); None where /proc cannot tell."""
+    seen = []
+    try:
+        for k in range(samples):
+            if k:
+                time.sleep(0.001)
+            with open("/proc/loadavg", encoding="ascii") as f:
+                running = int(f.read().split()[3].split("/")[0])
+            mine = 0
+            for task in os.listdir("/proc/self/task"):
+                with open(f"/proc/self/task/{task}/stat", encoding="ascii", errors="replace") as f:
+                    mine += f.read().rsplit(")", 1)[1].split()[0] == "R"
+            seen.append(max(running - mine, 0))
+    except (OSError, ValueError, IndexError):  # pragma: no cover - not Linux
+        return None
+    return min(seen)
 
 
 def should_fork(n_jobs: int) -> bool:

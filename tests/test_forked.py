@@ -208,6 +208,31 @@ def test_serial_when_switched_off_busy_one_cpu_or_one_job(forking: None, monkeyp
     assert forked.run([]) == []
 
 
+@pytest.mark.parametrize("load, others, idle", [
+    (0.4, 0, True), (1.49, 0, True),       # a CPU free by the average and right now
+    (1.5, 0, False), (3.0, 0, False),      # the average says busy
+    (0.4, 1, False), (0.4, 2, False),      # another process is running right now (the average lags it)
+    (0.4, None, True),                     # /proc cannot tell: the average decides
+])
+def test_idle_cpu_by_the_load_average_and_what_runs_now(monkeypatch: pytest.MonkeyPatch, load: float,
+                                                       others: int | None, idle: bool) -> None:
+    monkeypatch.setattr(forked, "cpus", lambda: 2)
+    monkeypatch.setattr(forked.os, "getloadavg", lambda: (load, load, load))
+    monkeypatch.setattr(forked, "_running_elsewhere", lambda: others)
+    assert forked.idle_cpu() is idle
+
+
+def test_running_elsewhere_sees_another_busy_process() -> None:
+    hog = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        time.sleep(0.3)                       # started and spinning
+        n = forked._running_elsewhere()
+    finally:
+        hog.kill()
+        hog.wait()
+    assert n is not None and n >= 1           # the hog (this process's own running thread is not counted)
+
+
 def test_serial_off_the_main_thread_even_when_asked_to_fork(forking: None) -> None:
     got: list[Any] = []
     t = threading.Thread(target=lambda: got.append((forked.should_fork(4), forked.run([lambda: _where(1)] * 4, fork=True))))
