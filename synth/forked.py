@@ -7,7 +7,8 @@ starts from the same state on either side) runs about half of the jobs, balanced
 expected costs (:func:`split`), and sends each value back through a pipe as soon as it has it
 (pickled); this process runs the others meanwhile.  Whatever the child does not deliver (a job
 that raised there, a child that died, was killed or is overdue) is run here afterwards, so an
-exception is raised here as in a serial run and the values are the serial ones in every case.
+exception is raised here as in a serial run and, for jobs that are independent (none changes the
+state another starts from), the values are the serial ones in every case.
 
 It runs everything here instead when forking cannot pay or is unsafe: :data:`PARALLEL` is off,
 there are fewer than two jobs, ``os.fork`` is missing, only one CPU is available, this is not the

@@ -330,10 +330,8 @@ def _reaped(p: subprocess.Popen[bytes]) -> Iterator[None]:
     try:
         yield
     finally:
-        try:
+        with contextlib.suppress(ProcessLookupError, PermissionError):
             os.killpg(p.pid, signal.SIGKILL)
-        except (ProcessLookupError, PermissionError):
-            pass
         p.wait()
 
 
