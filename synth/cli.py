@@ -17,21 +17,18 @@ import shutil
 import signal
 import sys
 import tempfile
-import threading
-import time
 from pathlib import Path
 from typing import Any, Callable
 
+from synth.interrupts import EXIT_INTERRUPTED, sigterm_as_interrupt, start_watchdog
+
 __all__ = ["COMMANDS", "EXIT_INPUT", "EXIT_INTERRUPTED", "EXIT_NO_DESIGN", "EXIT_OK", "EXIT_UNSTABLE", "build_parser", "main"]
 
-# synth's arrays are small (a few hundred frequencies): a BLAS thread pool only spins.  One
-# thread per process, unless the user asked for more (solve on davinci_psm: 0.99 -> 0.80 s CPU;
-# sweep workers and the report's forked child each get one thread, not a pool per process).
+# small arrays: a BLAS thread pool only spins (solve davinci_psm 0.99 -> 0.80 s CPU); one per process unless set
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 EXIT_OK, EXIT_UNSTABLE, EXIT_INPUT, EXIT_NO_DESIGN = 0, 1, 2, 3
-EXIT_INTERRUPTED = 130
 
 
 class _Parser(argparse.ArgumentParser):
@@ -111,8 +108,8 @@ def main(argv: list[str] | None = None) -> int:
     from synth.errors import InputError
 
     command: Callable[[argparse.Namespace], int] = COMMANDS[args.verb]
-    old_term = _on_sigterm_interrupt()
-    stop_watchdog = _start_watchdog()
+    old_term = sigterm_as_interrupt()
+    stop_watchdog = start_watchdog()
     try:
         return command(args)
     except InputError as exc:
@@ -122,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
         where = exc.filename if exc.filename is not None else "output"
         sys.stderr.write(f"{where}: {exc.strerror or exc} (check the path, or choose another --out)\n")
         return EXIT_INPUT
-    except KeyboardInterrupt:  # SIGINT, or SIGTERM through _on_sigterm_interrupt
+    except KeyboardInterrupt:  # SIGINT, or SIGTERM through sigterm_as_interrupt
         sys.unraisablehook = lambda _u: None  # no __del__ noise from a library stopped mid-call (numba's LLVM)
         sys.stderr.write("interrupted\n")
         return EXIT_INTERRUPTED
@@ -130,60 +127,6 @@ def main(argv: list[str] | None = None) -> int:
         stop_watchdog()
         if old_term is not None:
             signal.signal(signal.SIGTERM, old_term)
-
-
-def _raise_interrupt(signum: int, frame: Any) -> None:
-    raise KeyboardInterrupt
-
-
-def _on_sigterm_interrupt() -> Any:
-    """Make SIGTERM raise KeyboardInterrupt like SIGINT (same clean-up); the previous handler, or None.
-
-    (IPOPT's iterations check signals: CasADi returns ``NonIpopt_Exception_Thrown``, re-raised by synth.optimize.nlp.)
-    """
-    try:
-        return signal.signal(signal.SIGTERM, _raise_interrupt)
-    except ValueError:  # not the main thread
-        return None
-
-
-def _start_watchdog() -> Callable[[], None]:
-    """The last resort behind SIGINT and SIGTERM: exit 130 when the main thread cannot see the signal.
-
-    Python runs handlers only between bytecodes, so a long C++ call that releases the GIL
-    (``casadi.nlpsol`` building IPOPT's derivatives: ~13 s for the PSM problem under load) would
-    hold Ctrl-C.  The C handler also writes the signal number to a wake-up pipe; a thread reads it
-    and watches the main thread's frame: if it moves within 1.2 s, the KeyboardInterrupt clean-up
-    runs; if not, ``interrupted`` and ``os._exit(130)``.  Outputs are renamed into place with both
-    signals blocked, so at worst a ``.tmp-*`` folder is left.  Returns the function that removes it.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        return lambda: None
-    r, w = os.pipe()
-    os.set_blocking(w, False)
-    previous, main_id = signal.set_wakeup_fd(w, warn_on_full_buffer=False), threading.main_thread().ident
-
-    def where() -> tuple[int, int] | None:
-        frame = sys._current_frames().get(main_id)  # type: ignore[arg-type]
-        return None if frame is None else (id(frame), frame.f_lasti)
-
-    def watch() -> None:
-        while (data := os.read(r, 64)) and 0 not in data:   # a zero byte: stop
-            if {int(signal.SIGINT), int(signal.SIGTERM)} & set(data):
-                first, deadline = where(), time.monotonic() + 1.2
-                while time.monotonic() < deadline and where() == first:  # moved: Python raises KeyboardInterrupt
-                    time.sleep(0.05)
-                if where() == first:
-                    os.write(2, b"interrupted\n")
-                    os._exit(EXIT_INTERRUPTED)
-        os.close(r)
-
-    def stop() -> None:
-        signal.set_wakeup_fd(previous)
-        os.write(w, b"\0"), os.close(w)
-
-    threading.Thread(target=watch, daemon=True, name="synth-interrupt-watchdog").start()
-    return stop
 
 
 # ----------------------------------------------------------------------------------------------

@@ -36,7 +36,7 @@ __all__: list[str] = []
 # (rank, group, module prefixes): lower ranks may be imported by higher ones.  Modules of one
 # group may import each other (cycles aside); two groups of one rank are peers and must not.
 STAGES: tuple[tuple[float, str, tuple[str, ...]], ...] = (
-    (0, "errors/units/files/forked", ("synth.errors", "synth.units", "synth.files", "synth.forked")),
+    (0, "errors/units/files/forked", ("synth.errors", "synth.units", "synth.files", "synth.interrupts", "synth.forked")),
     (1, "spec", ("synth.spec",)),
     (2, "model", ("synth.model",)),
     (3, "certify", ("synth.certify",)),

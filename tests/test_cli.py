@@ -359,7 +359,7 @@ def _first_line(p: subprocess.Popen[str], timeout: float) -> str:
     return got[0]
 
 
-@pytest.mark.parametrize("sig, after_s", [(signal.SIGINT, 1.5), (signal.SIGTERM, 3.0)])
+@pytest.mark.parametrize("sig, after_s", [(signal.SIGINT, 0.5), (signal.SIGTERM, 1.5)])   # the solve lasts ~3 s after its header
 def test_interrupted_solve_exits_130_and_keeps_the_previous_set(tmp_path: Path, sig: int, after_s: float) -> None:
     # k = 800: the shipped k = 1000 is not certified at the default box's least-damped corner (3c at 500 Hz)
     done = cli("solve", str(PSM), "--method", "paper-rules", "--no-simulate", "--set", "controller.gains.k=800",

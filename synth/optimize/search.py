@@ -70,7 +70,7 @@ if TYPE_CHECKING:
     from synth.optimize.nlp import NlpProblem, NlpResult
     from synth.optimize.screen import Screen
 
-__all__ = ["N_STARTS", "N_SCREEN", "W0_USERS", "Outcome", "Solved", "optimize_joint"]
+__all__ = ["N_STARTS", "N_SCREEN", "W0_USERS", "Outcome", "Solved", "compile_joint", "optimize_joint"]
 
 W0_USERS = ("m_m_ff", "b_m_ff", "m_s_ff", "b_s_ff", "b_c")
 """The gains that act through the estimators ``w0`` shapes: with all of them zero ``w0`` is inert."""
@@ -159,13 +159,12 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None, start: Gai
     box = plants(joint)
     ctrl = joint.controller
     omega = constraint_grid(data)
-    size = len(omega) + EXTRA_SLOTS
     info: dict[str, Any] = {"backend": "numpy (screen) / casadi+ipopt (full)", "free": list(data.free),
                             "corners": len(box), "warm_start": False}
     from synth.optimize.screen import screen
 
     t = time.perf_counter()
-    nlp = compiled_nlp(cache, data, size)
+    nlp = compile_joint(joint, cache, data)
     size = nlp.n_omega
     timings["build"] = time.perf_counter() - t
 
@@ -262,6 +261,27 @@ def _finish(joint: Joint, data: DesignData, box: list[Plant], ctrl: Controller, 
     timings["total"] = time.perf_counter() - t0
     info["timings_s"] = timings
     return Outcome(g, status, float(j), info)
+
+
+def compile_joint(joint: Joint, cache: dict[Any, Any], data: DesignData | None = None) -> NlpProblem:
+    """The compiled NLP :func:`optimize_joint` solves ``joint`` with, built into ``cache`` if it is
+    not there (a sweep's forkserver compiles it once before forking its workers).
+
+    Parameters
+    ----------
+    joint : Joint
+    cache : dict
+        Compiled problems, keyed by structure (:func:`~synth.optimize.rounds.compiled_nlp`).
+    data : DesignData, optional
+        ``design_data(joint)``, when the caller has it.
+
+    Returns
+    -------
+    NlpProblem
+        Its ``n_omega`` is the slot count the solves pad to.
+    """
+    data = design_data(joint) if data is None else data
+    return compiled_nlp(cache, data, len(constraint_grid(data)) + EXTRA_SLOTS)
 
 
 def _inert_w0_stated(joint: Joint, data: DesignData, box: list[Plant], ctrl: Controller, g: Gains, j: float,

@@ -61,8 +61,7 @@ def compile_ahead(base: dict[str, Any], overrides: list[str], method: str) -> It
 def _compile(text: str) -> None:
     """Fill :data:`CACHE` with the compiled NLP of every joint of the problem in ``text``."""
     from synth.certify.delays import delayed
-    from synth.optimize.data import EXTRA_SLOTS, constraint_grid, design_data
-    from synth.optimize.rounds import compiled_nlp
+    from synth.optimize.search import compile_joint
     from synth.spec.load import load_problem
 
     job = json.loads(text)
@@ -73,8 +72,7 @@ def _compile(text: str) -> None:
         job = {"base": sweep.base_raw, "overrides": sweep.overrides(sweep.points[0])}
     problem = load_problem(job["base"], job["overrides"])
     for joint in problem.joints or []:
-        data = design_data(delayed(joint))   # as synth.pipeline.solve_joint designs: against the extra delay
-        compiled_nlp(CACHE, data, len(constraint_grid(data)) + EXTRA_SLOTS)
+        compile_joint(delayed(joint), CACHE)   # as synth.pipeline.solve_joint designs: against the extra delay
 
 
 if os.environ.get(ENV):
