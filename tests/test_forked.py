@@ -380,7 +380,7 @@ def test_solve_interrupted_during_the_forked_re_solves_leaves_no_child(tmp_path:
         left = [k for k in kids if _alive(k)]
     text = err.read_text()
     assert p.returncode == 130, text
-    assert text.strip().splitlines()[-1] == "interrupted" and "Traceback" not in text
+    assert text.strip().splitlines()[-1] == "interrupted" and "Traceback" not in text, text
     assert seconds <= 2.0, f"{seconds:.2f} s from the signal to the exit"
     assert not left, f"the child outlived the run: {left}"
     assert {n: (out / n).read_bytes() for n in before} == before
