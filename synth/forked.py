@@ -185,9 +185,16 @@ def _child(jobs: Sequence[Callable[[], Any]], mine: list[int], w: int, parent: i
 
 
 def _drain(r: int, chunks: list[bytes]) -> None:
-    """Read the pipe as the child writes (a full pipe would stall it until this side is done)."""
-    while chunk := os.read(r, 1 << 20):
-        chunks.append(chunk)
+    """Read the pipe as the child writes (a full pipe would stall it until this side is done).
+
+    An interrupt that lands while :func:`run` is starting this thread can leave it running after
+    ``run`` closed its end of the pipe: the read then fails with EBADF, and there is nothing left
+    to read (an uncaught error here printed a traceback after "interrupted", which it must not)."""
+    try:
+        while chunk := os.read(r, 1 << 20):
+            chunks.append(chunk)
+    except OSError:
+        return
 
 
 def _frames(data: bytes) -> dict[int, Any]:
