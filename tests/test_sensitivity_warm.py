@@ -62,6 +62,7 @@ def test_resolves_take_the_quick_warm_path(analysed, monkeypatch) -> None:
     """Every re-solve is warm (one start from the design or its chain neighbour)."""
     import functools
 
+    import synth.forked as forked
     import synth.sensitivity as sens
 
     problem, jr, _ = analysed
@@ -75,6 +76,7 @@ def test_resolves_take_the_quick_warm_path(analysed, monkeypatch) -> None:
         return out
 
     monkeypatch.setattr(sens, "solve_joint", spy)
+    monkeypatch.setattr(forked, "PARALLEL", False)   # the spy sees this process's re-solves only: all of them here
     a = timed_analyse(problem, jr)
     assert len(seen) == a.solves == len(a.sensitivity) + len(CURVE_UNCERTAINTY)
     assert all(s == (True, True, True) for s in seen), seen
