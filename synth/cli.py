@@ -20,12 +20,12 @@ import tempfile
 from pathlib import Path
 from typing import Any, Callable
 
+from synth.forked import ONE_THREAD
 from synth.interrupts import EXIT_INTERRUPTED, sigterm_as_interrupt, start_watchdog
 
 __all__ = ["COMMANDS", "EXIT_INPUT", "EXIT_INTERRUPTED", "EXIT_NO_DESIGN", "EXIT_OK", "EXIT_UNSTABLE", "build_parser", "main"]
 
-# small arrays: a BLAS thread pool only spins (solve davinci_psm 0.99 -> 0.80 s CPU); one per process unless set
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+for _var in ONE_THREAD:   # one BLAS thread per process unless set (solve davinci_psm: 0.99 -> 0.80 s CPU)
     os.environ.setdefault(_var, "1")
 
 EXIT_OK, EXIT_UNSTABLE, EXIT_INPUT, EXIT_NO_DESIGN = 0, 1, 2, 3

@@ -35,7 +35,12 @@ from typing import Any, Callable, Sequence
 
 from synth.files import signals_held
 
-__all__ = ["GRACE_FACTOR", "GRACE_S", "PARALLEL", "cpus", "idle_cpu", "run", "should_fork", "split"]
+__all__ = ["ONE_THREAD", "GRACE_FACTOR", "GRACE_S", "PARALLEL", "cpus", "idle_cpu", "run", "should_fork", "split"]
+
+ONE_THREAD = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+"""Thread-count variables synth sets to 1 unless already set (the CLI for its own process, a sweep
+for its local workers): its arrays are small, so a BLAS pool only spins, and two processes on two
+cores should not each run a pool."""
 
 PARALLEL = True
 """Fork a child for part of the jobs when the machine allows it (switch off for a serial reference)."""

@@ -20,7 +20,7 @@ from synth.errors import InputError
 from synth.sweep.server import ONE_THREAD, preload_modules, start_server
 from synth.sweep.worker import solve_points, worker_cache
 
-__all__ = ["ONE_THREAD", "SCHEDULER_TIMEOUT", "_Dask", "_Local", "_terminate_as_interrupt", "cores", "exceptions",
+__all__ = ["ONE_THREAD", "SCHEDULER_TIMEOUT", "_Dask", "_Local", "_terminate_as_interrupt", "exceptions",
            "preload_modules"]
 
 SCHEDULER_TIMEOUT = 30.0
@@ -209,19 +209,6 @@ def exceptions(futures: list[Any]) -> list[BaseException]:
         if e is not None:
             out.append(e)
     return out
-
-
-def cores() -> int:
-    """CPU cores this process may run on.
-
-    Returns
-    -------
-    int
-    """
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:
-        return os.cpu_count() or 1
 
 
 class _terminate_as_interrupt:

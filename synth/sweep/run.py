@@ -42,7 +42,8 @@ from typing import Any, Callable
 
 from synth.errors import InputError
 from synth.spec.sweep import Point, Sweep, load_sweep
-from synth.sweep.executors import SCHEDULER_TIMEOUT, _Dask, _Local, _terminate_as_interrupt, cores, exceptions
+from synth.sweep.executors import SCHEDULER_TIMEOUT, _Dask, _Local, _terminate_as_interrupt, exceptions
+from synth.forked import cpus
 from synth.sweep.order import Lanes, path_order
 from synth.sweep.preload import compile_ahead
 from synth.sweep.outcome import SweepOutcome
@@ -143,7 +144,7 @@ def _run_locked(sweep: Sweep, store: Store, out: Path, workers: int | None, sche
         executor = _Dask(scheduler, scheduler_timeout, sweep.spec.method, sweep.spec.simulate)
     elif workers != 0 and todo:
         with compile_ahead(sweep.base_raw, sweep.overrides(todo[0]), sweep.spec.method):   # in the forkserver
-            executor = _Local(max(1, min(workers or cores(), len(todo))), sweep.spec.method, sweep.spec.simulate)
+            executor = _Local(max(1, min(workers or cpus(), len(todo))), sweep.spec.method, sweep.spec.simulate)
     if executor is not None:
         store.warm_up()   # the driver's own imports overlap the workers' start-up
     where = executor.where if executor is not None else ("this process" if todo else "nothing left to solve")

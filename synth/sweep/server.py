@@ -13,11 +13,9 @@ import os
 from pathlib import Path
 from typing import Any
 
-__all__ = ["ONE_THREAD", "preload_modules", "start_early", "start_server"]
+from synth.forked import ONE_THREAD
 
-ONE_THREAD = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-"""Thread-count variables set to 1 for local workers (unless already set): one process per core,
-not one process per core times a BLAS thread pool each."""
+__all__ = ["ONE_THREAD", "preload_modules", "start_early", "start_server"]
 
 
 def preload_modules(method: str, simulate: bool = False) -> list[str]:
