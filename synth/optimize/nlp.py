@@ -49,7 +49,7 @@ from synth.optimize.pairs import add, div, mul, scale
 from synth.optimize.status import Status
 from synth.spec.problem import GAIN_NAMES
 from synth.optimize.constraints import noise_nodes
-from synth.optimize.data import SAFETY, DesignData, normaliser, padded
+from synth.optimize.data import SAFETY, DesignData, normaliser
 from synth.optimize.nlp_chunks import Pieces, band_layout, objective_pieces, slots, stability_pieces
 from synth.optimize.nlp_hessian import epigraph, grad_f, hess_lag, jac_g
 
@@ -317,7 +317,6 @@ class NlpProblem:
         -------
         ndarray of float
         """
-        omega = padded(omega, self.n_omega)         # (slots are whole chunks: the caller's size rounded up)
         parts = {"lo": data.lo, "hi": data.hi, "fixed": data.fixed, "corners": data.corners.ravel(),
                  "stab": data.stab.ravel(),
                  "env": data.env.ravel(), "weight": data.weight, "band": data.band, "tau": [data.tau],

@@ -21,7 +21,7 @@ def test_nlp_objective_matches_the_numpy_metric(metric: str) -> None:
     data = design_data(j)
     w = constraint_grid(data)
     problem = nlpmod.NlpProblem(data, len(w) + 4)
-    r = problem.solve(data, np.array([1000.0, 75.0, 0.2]), padded(w, len(w) + 4))
+    r = problem.solve(data, np.array([1000.0, 75.0, 0.2]), padded(w, problem.n_omega))
     assert r.status.has_solution
     g = Gains(**dict(zip(("k", "w0", "m_m_ff", "b_m_ff", "m_s_ff", "b_s_ff", "b_c"), r.gains)))
     assert r.objective == pytest.approx(objective(j, g, plants(j)), rel=1e-6)

@@ -23,7 +23,7 @@ def _compiled(metric: str, robust: str, source: object = None, extra: tuple[str,
     w = constraint_grid(data)
     size = len(w) + 4
     nlp = nlpmod.NlpProblem(data, size)
-    par = nlp.parameters(data, padded(w, size))
+    par = nlp.parameters(data, padded(w, nlp.n_omega))
     rng = np.random.default_rng(3)
     x = np.concatenate([rng.uniform(0.2, 0.8, nlp.n_free), rng.uniform(0.5, 2.0, nlp.n_eps)])
     return nlp, x, par

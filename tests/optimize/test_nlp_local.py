@@ -53,6 +53,7 @@ def test_a_stalled_local_solve_hands_over_to_the_exact_hessian(monkeypatch: pyte
     w = constraint_grid(data)
     size = len(w) + EXTRA_SLOTS
     nlp = nlpmod.NlpProblem(data, size)
+    size = nlp.n_omega                       # the slots it compiled: whole chunks
     start = np.array([600.0, 75.0, 0.1])
     local = nlp.solve(data, start, padded(w, size), local=True)
     exact = nlp.solve(data, start, padded(w, size))
@@ -66,7 +67,7 @@ def test_remembered_points_are_found_by_their_exact_gains_and_bounded() -> None:
     data = design_data(joint)
     w = constraint_grid(data)
     nlp = nlpmod.NlpProblem(data, len(w) + 4)
-    r = nlp.solve(data, np.array([300.0, 100.0]) if len(data.free) == 2 else data.lo, padded(w, len(w) + 4))
+    r = nlp.solve(data, np.array([300.0, 100.0]) if len(data.free) == 2 else data.lo, padded(w, nlp.n_omega))
     nlp.remember(r)
     assert nlp.recall(r.gains) is r
     nudged = r.gains.copy()

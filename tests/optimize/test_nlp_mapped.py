@@ -28,9 +28,11 @@ def test_mapped_nlp_equals_the_expanded_one_on_a_16_corner_box(metric: str, robu
     w = constraint_grid(data)
     size = len(w) + 4
     start = np.array([900.0, 300.0, 0.0])
-    mapped = nlpmod.NlpProblem(data, size).solve(data, start, padded(w, size))
+    nlp = nlpmod.NlpProblem(data, size)
+    mapped = nlp.solve(data, start, padded(w, nlp.n_omega))
     monkeypatch.setattr(nlpmod, "EXPAND_CORNERS", 100)          # the same problem as one expanded SX graph
-    expanded = nlpmod.NlpProblem(data, size).solve(data, start, padded(w, size))
+    nlp = nlpmod.NlpProblem(data, size)
+    expanded = nlp.solve(data, start, padded(w, nlp.n_omega))
     assert mapped.status.has_solution and expanded.status.has_solution
     assert mapped.objective == pytest.approx(expanded.objective, rel=1e-7)
     assert np.allclose(mapped.gains, expanded.gains, rtol=1e-5)
