@@ -1,8 +1,6 @@
 #!/usr/bin/env python3
-"""Thin shim: ``python cli.py VERB ...`` runs :func:`synth.cli.main`."""
-import sys
-
-from synth.cli import main
+"""Thin shim: ``python cli.py VERB ...`` runs :func:`synth.cli.run`."""
+from synth.cli import run
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

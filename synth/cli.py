@@ -11,6 +11,7 @@ commands so ``--help`` is instant.
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import os
 import shutil
@@ -23,7 +24,7 @@ from typing import Any, Callable
 from synth.forked import ONE_THREAD
 from synth.interrupts import EXIT_INTERRUPTED, sigterm_as_interrupt, start_watchdog
 
-__all__ = ["COMMANDS", "EXIT_INPUT", "EXIT_INTERRUPTED", "EXIT_NO_DESIGN", "EXIT_OK", "EXIT_UNSTABLE", "build_parser", "main"]
+__all__ = ["COMMANDS", "EXIT_INPUT", "EXIT_INTERRUPTED", "EXIT_NO_DESIGN", "EXIT_OK", "EXIT_UNSTABLE", "build_parser", "main", "run"]
 
 for _var in ONE_THREAD:   # one BLAS thread per process unless set (solve davinci_psm: 0.99 -> 0.80 s CPU)
     os.environ.setdefault(_var, "1")
@@ -127,6 +128,20 @@ def main(argv: list[str] | None = None) -> int:
         stop_watchdog()
         if old_term is not None:
             signal.signal(signal.SIGTERM, old_term)
+
+
+def run() -> None:
+    """The program: :func:`main` on ``sys.argv``, then exit with its code (``synth`` and ``cli.py``).
+
+    Before the interpreter shuts down, every live object is moved to the collector's permanent
+    generation (:func:`gc.freeze`): the shutdown's garbage collections then skip the ~2·10⁵
+    objects that numpy, CasADi, numba and matplotlib leave, which took 0.3 s after ``solve``
+    had written everything (0.04 s now).  Nothing is skipped that writes: outputs are complete
+    and closed when :func:`main` returns, and ``atexit`` handlers still run.
+    """
+    code = main()
+    gc.freeze()
+    sys.exit(code)
 
 
 # ----------------------------------------------------------------------------------------------

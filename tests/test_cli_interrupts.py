@@ -4,9 +4,12 @@ SIGINT or SIGTERM, sent to the synth process alone (the harder case: its workers
 must end the run within 2 s with exit 130 and ``interrupted`` on stderr, and leave the outputs
 complete or absent:
 
-* ``solve``: 1 s into the optimizer, where CasADi builds IPOPT's derivatives in C++ for many
-  seconds without looking at signals (the CLI's watchdog exits 130 when the main thread cannot
-  see the signal within 1.2 s); the previous result.json and reports stay byte for byte.
+* ``solve``: 1 s into the optimizer of a large problem (16 environments, 1000 band points, six
+  free gains: a search of about 30 s), where CasADi builds IPOPT's problem in C++ without looking
+  at signals (the CLI's watchdog exits 130 when the main thread cannot see the signal within
+  1.2 s), and 3 s in, inside IPOPT's iterations; the previous result.json and reports stay byte
+  for byte.  (The shipped davinci_psm solve now ends 2.5 s after it starts: too soon to be
+  interrupted reliably.)
 * ``simulate``: a 6·10⁶-step run is interrupted inside its compiled loop (which runs in chunks so
   that Python sees the signal); the previous run's traces and figures stay byte for byte, and
   no temporary folder is left.
@@ -94,8 +97,22 @@ def _session(sid: int) -> list[int]:
 # solve: the optimizer, including CasADi's long C++ build of IPOPT's derivatives (casadi.nlpsol)
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_solve_stops_within_2_s_even_inside_casadi_and_keeps_the_previous_set(tmp_path: Path, sig: int) -> None:
+def _large_solve(d: Path) -> Path:
+    """davinci_psm with 16 environments, 1000 band points and six free gains (a search of ~30 s)."""
+    raw = yaml.safe_load(PSM.read_text(encoding="utf-8"))
+    raw["controller"]["free"] = ["k", "w0", "m_s_ff", "b_s_ff", "m_m_ff", "b_m_ff"]
+    raw["controller"]["bounds"].update({"b_s_ff": [0.0, 1.2], "m_m_ff": [0.0, 0.2], "b_m_ff": [0.0, 1.0]})
+    raw["environments"] = [{"name": f"tissue {i}", "stiffness": 50.0 * 1.3 ** i, "damping": 0.5 + 0.1 * i}
+                           for i in range(16)]
+    raw["objective"]["points"] = 1000
+    path = d / "large.yaml"
+    path.write_text(yaml.safe_dump(raw, sort_keys=False), encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize(("sig", "after_s"), [(signal.SIGINT, 1.0), (signal.SIGTERM, 1.0), (signal.SIGINT, 3.0)])
+def test_solve_stops_within_2_s_even_inside_casadi_and_keeps_the_previous_set(tmp_path: Path, sig: int,
+                                                                             after_s: float) -> None:
     out = tmp_path / "out"
     out.mkdir()
     before = {n: f"previous {n}".encode() for n in ("result.json", "report.html", "report.md", "report.json")}
@@ -103,14 +120,14 @@ def test_solve_stops_within_2_s_even_inside_casadi_and_keeps_the_previous_set(tm
         (out / n).write_bytes(data)
     err = tmp_path / "err.txt"
     with open(err, "wb") as f:
-        p = subprocess.Popen([sys.executable, "cli.py", "solve", str(PSM), "--out", str(out)], cwd=ROOT,
+        p = subprocess.Popen([sys.executable, "cli.py", "solve", str(_large_solve(tmp_path)), "--out", str(out)], cwd=ROOT,
                              stdout=subprocess.PIPE, stderr=f, start_new_session=True,
                              env={**os.environ, "PYTHONUNBUFFERED": "1"})
     try:
         assert p.stdout is not None
         header = p.stdout.readline().decode()    # printed once the problem is loaded; the search follows
         assert header.startswith("synth solve davinci_psm"), header + err.read_text()
-        time.sleep(1.0)   # into the optimizer's set-up: CasADi builds the NLP in C++ for several seconds
+        time.sleep(after_s)   # 1 s: CasADi builds the NLP in C++; 3 s: IPOPT iterates
         assert p.poll() is None, "the solve finished before it could be interrupted"
         seconds = _signal_and_time(p, sig)
     finally:
