@@ -60,10 +60,13 @@ class DesignData:
     fixed : ndarray, shape (7,)
         Every gain's stated value (free ones: a feasible default), GAIN_NAMES order.
     corners : ndarray, shape (n_corner, 4)
-        ``(m_m, b_m, m_s, b_s)`` of every corner of the robot box (the objective's).
+        ``(m_m, b_m, m_s, b_s)`` of the corners of the robot box the objective is taken over:
+        every corner, or the active set an NLP is solved on (:mod:`synth.optimize.corners`).
     stab : ndarray, shape (1, 4)
         The corner that decides stability for the whole box: least dampings (see
         :func:`design_data`).
+    masses : ndarray, shape (2,)
+        The least and the largest mass of the whole box (the constraint grid's span).
     env : ndarray, shape (n_env, 3)
         ``(mass, damping, stiffness)`` of each environment.
     weight : ndarray, shape (n_env,)
@@ -91,6 +94,7 @@ class DesignData:
     fixed: NDArray[np.float64]
     corners: NDArray[np.float64]
     stab: NDArray[np.float64]
+    masses: NDArray[np.float64]
     env: NDArray[np.float64]
     weight: NDArray[np.float64]
     band: NDArray[np.float64]
@@ -246,7 +250,9 @@ def design_data(joint: Joint) -> DesignData:
             raise InputError("constraints.force_noise_rms_max: needs robot.master.encoder_resolution or "
                              "robot.slave.encoder_resolution (m), got neither")
         noise = (float(q_m or 0.0), float(q_s or 0.0), float(c.rate_hz), float(con.force_noise_rms_max))
-    return DesignData(free=free, lo=lo, hi=hi, fixed=fixed, corners=corners, stab=stab, env=env, weight=w / w.mean(),
+    masses = np.array([corners[:, [0, 2]].min(), corners[:, [0, 2]].max()])
+    return DesignData(free=free, lo=lo, hi=hi, fixed=fixed, corners=corners, stab=stab, masses=masses, env=env,
+                      weight=w / w.mean(),
                       band=band_omega(joint), tau=float(joint.controller.tau), metric=obj.metric,  # type: ignore[union-attr]
                       robust=obj.robust, margin=float(con.margin if con else 0.0), noise=noise,  # type: ignore[union-attr]
                       rate_hz=float(joint.controller.rate_hz or 0.0), delay_samples=int(joint.controller.delay_samples))
@@ -274,7 +280,7 @@ def constraint_grid(data: DesignData, per_decade: int = 16) -> NDArray[np.float6
     """
     w0_lo, w0_hi = _range(data, "w0")
     k_lo, k_hi = _range(data, "k")
-    m_max = float(data.corners[:, [0, 2]].max())
+    m_max = float(data.masses[1])
     slow = min(w0_lo, math.sqrt(max(k_lo, 1e-9) / max(m_max, 1e-9)), 1.0)
     if data.sampled:
         period = 1.0 / data.rate_hz
@@ -284,7 +290,7 @@ def constraint_grid(data: DesignData, per_decade: int = 16) -> NDArray[np.float6
         near = math.pi * (1.0 - np.array([1e-1, 3e-2, 1e-2, 3e-3, 1e-3]))
         theta = np.union1d(np.union1d(theta, np.linspace(0.5, math.pi, 16)), near)
         return np.minimum(theta, math.pi) * data.rate_hz
-    fast = max(w0_hi, math.sqrt(max(k_hi, 1.0) / max(float(data.corners[:, [0, 2]].min()), 1e-6)))
+    fast = max(w0_hi, math.sqrt(max(k_hi, 1.0) / max(float(data.masses[0]), 1e-6)))
     if data.tau > 0:
         fast = max(fast, 3.0 / data.tau)
     lo, hi = math.log10(1e-2 * slow), math.log10(30.0 * fast)

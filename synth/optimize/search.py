@@ -58,6 +58,7 @@ from synth.model.objective import objective
 from synth.files import jsonable
 from synth.model.twoport import Gains, Plant, plants
 from synth.optimize.candidates import Candidate, binding_corner, candidate, free_values, gains_of, noise_ok, vector_of
+from synth.optimize.corners import active_corners, covers, with_corners
 from synth.optimize.data import EXTRA_SLOTS, DesignData, constraint_grid, design_data
 from synth.optimize.dense import dense_violations, explain_infeasible
 from synth.optimize.rounds import BEST_RTOL, compiled_nlp, exchange, multistart
@@ -163,18 +164,20 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None, start: Gai
                             "corners": len(box), "warm_start": False}
     from synth.optimize.screen import screen
 
-    t = time.perf_counter()
-    nlp = compile_joint(joint, cache, data)
-    size = nlp.n_omega
-    timings["build"] = time.perf_counter() - t
+    timings["build"] = 0.0
 
     if start is not None:   # warm start: one solve + exchange, checked against a coarse screen
         t = time.perf_counter()
-        warm = (warm_first or warm_full)(joint, data, nlp, box, ctrl, start, omega, size, info)
+        sub = active_corners(joint, data, box, [start])
+        for d in _nlp_data(data, sub):
+            nlp = _compiled(joint, cache, d, timings)
+            warm = (warm_first or warm_full)(joint, d, nlp, box, ctrl, start, omega, nlp.n_omega, info)
+            if warm is not None and (d is data or covers(joint, box, sub, warm[0])):   # type: ignore[arg-type]
+                timings["warm"] = time.perf_counter() - t
+                _corners_info(info, d, data, sub)
+                g, j, v = warm
+                return _finish(joint, d, box, ctrl, g, j, v, "nlp", omega, info, timings, t0, nlp)
         timings["warm"] = time.perf_counter() - t
-        if warm is not None:
-            g, j, v = warm
-            return _finish(joint, data, box, ctrl, g, j, v, "nlp", omega, info, timings, t0, nlp)
 
     # 1. dense numpy screen: the starts, where the objective's ripple in k hides minima
     t = time.perf_counter()
@@ -183,21 +186,68 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None, start: Gai
     info["screen"] = {"points": int(scr.objective.size), "feasible": int(scr.feasible.sum()),
                       "best_objective": jsonable(float(scr.objective[scr.feasible].min())) if scr.feasible.any() else None}
     info["grid"] = {"outer": list(data.free), "points": int(scr.objective.size), "feasible": int(scr.feasible.sum())}
-
-    # 2. multi-start NLP on a shared, growing constraint sample
-    t = time.perf_counter()
     starts = _pick_starts(data, scr)
+
+    # 2.-3. on the corners worst at the starts, then (when another corner is worse at the answer
+    # or nothing is certified) on the whole box
+    sub = active_corners(joint, data, box, [c.design for c in starts])
+    timings["nlp"] = timings["exchange"] = 0.0
+    for d in _nlp_data(data, sub):
+        nlp = _compiled(joint, cache, d, timings)
+        found, good = _nlp_stage(joint, d, nlp, box, ctrl, starts, omega, info, timings)
+        if found is not None and (d is data or covers(joint, box, sub, found[0])):   # type: ignore[arg-type]
+            break
+    _corners_info(info, d, data, sub)
+    if found is None:
+        timings["total"] = time.perf_counter() - t0
+        info["timings_s"] = timings
+        status = Status.NOT_VERIFIED if good or bool(scr.feasible.any()) else Status.INFEASIBLE
+        info["status"] = status.value
+        info["reason"] = explain_infeasible(data, status)
+        return Outcome(None, status, math.nan, info)
+    g, j, v, source = found
+    return _finish(joint, d, box, ctrl, g, j, v, source, omega, info, timings, t0, nlp)
+
+
+def _nlp_data(data: DesignData, sub: NDArray[np.intp] | None) -> list[DesignData]:
+    """The problems the NLP stages try in turn: on the active corners ``sub``, then the whole box."""
+    return [data] if sub is None else [with_corners(data, sub), data]
+
+
+def _corners_info(info: dict[str, Any], used: DesignData, data: DesignData, sub: NDArray[np.intp] | None) -> None:
+    """``info["nlp_corners"]``: how many corners the kept NLP answer was solved on;
+    ``info["active_corners"]``: their indices in the box (None: the whole box)."""
+    info["nlp_corners"] = len(used.corners)
+    info["active_corners"] = None if used is data or sub is None else [int(i) for i in sub]
+
+
+def _compiled(joint: Joint, cache: dict[Any, Any], data: DesignData, timings: dict[str, float]) -> NlpProblem:
+    t = time.perf_counter()
+    nlp = compile_joint(joint, cache, data)
+    timings["build"] += time.perf_counter() - t
+    return nlp
+
+
+def _nlp_stage(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant], ctrl: Controller,
+               starts: list[Candidate], omega: NDArray[np.float64], info: dict[str, Any],
+               timings: dict[str, float]) -> tuple[tuple[Gains, float, Verdict, str] | None, list[Solved]]:
+    """Steps 2 and 3 of :func:`optimize_joint` on ``data``'s corners: the multi-start NLP on a
+    shared, growing constraint sample, then the exchange with the checker on the best candidates
+    (the certified screen points as a fallback).  The certified design with its objective over
+    ``box``, verdict and source (or None), and the scored NLP results."""
+    size = nlp.n_omega
+    t = time.perf_counter()
     ran, first = lazy_starts(joint, data, nlp, box, starts, omega, size)   # best first; more only if predicted better
-    skipped, starts = len(starts) - len(ran), ran
-    solved, iterations, shared_rounds, omega = multistart(data, nlp, starts, omega, size, first=first)
+    skipped = len(starts) - len(ran)
+    solved, iterations, shared_rounds, omega = multistart(data, nlp, ran, omega, size, first=first)
     results = []
     for r in solved:
         g = gains_of(r.gains)
         results.append(Solved(r, g, objective(joint, g, box) if r.status.has_solution else math.inf))
-    timings["nlp"] = time.perf_counter() - t
+    timings["nlp"] += time.perf_counter() - t
     good = sorted((x for x in results if math.isfinite(x.objective)), key=lambda x: x.objective)
     best_j = good[0].objective if good else math.inf
-    info["nlp"] = {"starts": len(starts), "starts_skipped": skipped,
+    info["nlp"] = {"starts": len(ran), "starts_skipped": skipped,
                    "starts_reaching_best": sum(1 for x in good if x.objective <= best_j * (1 + BEST_RTOL) + 1e-12),
                    "statuses": [x.result.return_status for x in results],
                    "iterations": iterations, "shared_rounds": shared_rounds,
@@ -205,7 +255,6 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None, start: Gai
     info["starts"] = info["nlp"]["starts"]
     info["starts_reaching_best"] = info["nlp"]["starts_reaching_best"]
 
-    # 3. exchange rounds with the checker on the best candidates; the screen's as a fallback
     t = time.perf_counter()
     rounds_total = 0
     found: tuple[Gains, float, Verdict, str] | None = None
@@ -217,24 +266,16 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None, start: Gai
             info["constraint_frequencies"] = int(len(w_used))
             break
     if found is None:
-        for c in starts[:N_STARTS]:
+        for c in ran[:N_STARTS]:
             if c.feasible:
                 g = c.design
                 v = certify_design(box, g, ctrl)
                 if v.absolutely_stable and noise_ok(data, g):
                     found = (g, objective(joint, g, box), v, "screen")
                     break
-    timings["exchange"] = time.perf_counter() - t
+    timings["exchange"] += time.perf_counter() - t
     info["exchange_rounds"] = rounds_total
-    if found is None:
-        timings["total"] = time.perf_counter() - t0
-        info["timings_s"] = timings
-        status = Status.NOT_VERIFIED if good or bool(scr.feasible.any()) else Status.INFEASIBLE
-        info["status"] = status.value
-        info["reason"] = explain_infeasible(data, status)
-        return Outcome(None, status, math.nan, info)
-    g, j, v, source = found
-    return _finish(joint, data, box, ctrl, g, j, v, source, omega, info, timings, t0, nlp)
+    return found, good
 
 
 def _finish(joint: Joint, data: DesignData, box: list[Plant], ctrl: Controller, g: Gains, j: float, v: Verdict,

@@ -10,16 +10,20 @@ import pytest
 import synth.optimize.nlp as nlpmod
 from synth.optimize.candidates import free_values, vector_of
 from synth.optimize.data import EXTRA_SLOTS, constraint_grid, design_data, padded
+import synth.optimize.search as search
 from synth.optimize.search import optimize_joint
 from synth.sensitivity import Change, changed_joint
 from helpers import problem_joints
 
 
 def _design() -> tuple[object, object, nlpmod.NlpProblem, np.ndarray, int]:
-    """davinci_psm solved (default box), the compiled problem it ran on, its grid and slots."""
+    """davinci_psm solved (default box) on the whole box (no active set of corners: the changed
+    problems below are built whole), the compiled problem it ran on, its grid and slots."""
     joint = problem_joints("davinci_psm")[0]
     cache: dict = {}
-    out = optimize_joint(joint, cache=cache)
+    with pytest.MonkeyPatch.context() as m:
+        m.setattr(search, "active_corners", lambda *a, **k: None)
+        out = optimize_joint(joint, cache=cache)
     (nlp,) = [v for v in cache.values() if isinstance(v, nlpmod.NlpProblem)]
     return joint, out, nlp, constraint_grid(design_data(joint)), nlp.n_omega
 

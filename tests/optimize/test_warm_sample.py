@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from synth.optimize.candidates import vector_of
+from synth.optimize.corners import with_corners
 from synth.optimize.data import EXTRA_SLOTS, constraint_grid, design_data
 from synth.optimize.rounds import compiled_nlp
 from synth.optimize.search import optimize_joint
@@ -19,7 +20,8 @@ def test_same_problem_restarts_on_its_own_sample_and_a_changed_one_on_the_initia
     joint = load_problem(FOUR_GAIN).joints[0]
     cache: dict = {}
     cold = optimize_joint(joint, cache=cache)
-    data = design_data(joint)
+    sub = np.array(cold.info["active_corners"], dtype=np.intp)     # the NLP ran on the active corners
+    data = with_corners(design_data(joint), sub)
     omega = constraint_grid(data)
     nlp = compiled_nlp(cache, data, len(omega) + EXTRA_SLOTS)
     known = nlp.recall(vector_of(cold.gains))
@@ -28,7 +30,7 @@ def test_same_problem_restarts_on_its_own_sample_and_a_changed_one_on_the_initia
     assert np.array_equal(w, np.unique(known.omega))
     assert not np.array_equal(w, omega)                 # the rounds added frequencies to the initial grid
     changed = load_problem(FOUR_GAIN, ["robot.slave.damping=26"]).joints[0]
-    data2 = design_data(changed)
+    data2 = with_corners(design_data(changed), sub)
     assert np.array_equal(known_sample(nlp, data2, known, constraint_grid(data2), nlp.n_omega), constraint_grid(data2))
     assert known_sample(nlp, data, None, omega, nlp.n_omega) is omega
     # and the re-solve of the same problem from its own design is a few iterations, no worse
