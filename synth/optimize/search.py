@@ -22,7 +22,10 @@ damped environment's resonance crosses the discrete band points — so the searc
    non-adjacent screen points (sorted by objective, then grid index: deterministic), each after
    the first only when predicted better than the optimum reached (:mod:`synth.optimize.starts`).
    The starts share a constraint sample that grows by exchange wherever a solution dips below
-   its constraints between samples (refined dense evaluation), and are re-solved;
+   its constraints between samples (refined dense evaluation), and are re-solved.  A
+   worst-corner objective over a robot box is first solved on the :data:`~synth.optimize.corners.NLP_CORNERS`
+   corners worst at the starts (:mod:`synth.optimize.corners`), and that answer kept only when
+   no other corner is worse there; else steps 2–3 run again on the whole box;
 3. **exchange with the checker**: the best solution goes to the independent checker
    (:func:`synth.certify.joint.certify_design`: the exact sampled-data certificate of the
    discrete controller when ``controller.rate_hz`` is given, else the continuous one); where a
