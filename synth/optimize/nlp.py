@@ -55,7 +55,7 @@ from synth.optimize.nlp_hessian import epigraph, grad_f, hess_lag, jac_g
 
 __all__ = ["LBFGS_ITER", "LOCAL_OPTIONS", "REMEMBERED", "WARM_OPTIONS", "EXPAND_CORNERS", "map_status", "NlpResult", "NlpProblem"]
 
-LBFGS_ITER = 30
+LBFGS_ITER = 100
 """Iterations of a local solve (``NlpProblem.solve(local=True)``) before the exact-Hessian solver
 takes over from its last iterate.
 
@@ -65,7 +65,13 @@ point, needs a third of the exact Hessian's iterations, each cheaper: the proble
 variables but hundreds of constraint rows and 16 corners of objective terms, and its
 non-convexity makes the exact Hessian need inertia corrections from the very optimum.  The
 global search keeps the exact Hessian: from its screen starts L-BFGS lands on worse local optima
-(davinci_psm_3dof, +2 %) and stalls where the objective is flat along a gain."""
+(davinci_psm_3dof, +2 %) and stalls where the objective is flat along a gain.
+
+A hand-over restarts IPOPT's barrier from that iterate, so it is left for real stalls: on
+problems/sweep_damping.yaml, whose neighbouring points differ by a factor 2 in a damping, 30
+iterations handed over on points that L-BFGS would have finished (923 IPOPT iterations in all;
+100: 804, the same rows within 1.4e-7, the solves ~7 % less CPU); the sensitivity re-solves of
+the shipped and bench problems took the same iterations either way."""
 
 LOCAL_OPTIONS = {"hessian_approximation": "limited-memory", "acceptable_tol": 1e-5, "acceptable_iter": 3}
 """IPOPT options of a local solve.  L-BFGS stalls with the dual infeasibility just above 1e-6 in
