@@ -98,6 +98,9 @@ def main() -> None:
     print(f"smallest cold speed-up over the ordered brute force on the same grid: {least_speed:.1f}x (goal >= 20x "
           f"at equal or better objective: see the exhaustive rows and the ladder); optimizer objective <= brute "
           f"force on {sum(r[4] for r in rows)}/{len(rows)} joints")
+    four = next(r for r in rows if r[0] == "four_gain_continuous")
+    print(f"4-gain continuous problem (issue 12): cold {four[1]:.3f} s = {four[3]:.1f}x the ordered brute force "
+          f"(goal >= 60x at equal or better objective: {'met' if four[3] >= 60 and four[4] else 'not met'})")
 
 
 if __name__ == "__main__":
