@@ -185,7 +185,6 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 
 def _cmd_solve(args: argparse.Namespace) -> int:
-    from synth.pipeline import solve
     from synth.spec.load import load_problem, problem_digest
 
     problem = load_problem(args.problem, args.sets)
@@ -196,18 +195,28 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         show = display.console()
         show.print(f"[bold]synth solve[/] {problem.name} — method {args.method}")
     sensitivity = args.method == "optimize" and not args.no_sensitivity
-    # with the sensitivity, the simulation runs beside its re-solves (on two cores; same values)
-    result = solve(problem, method=args.method, simulate=not args.no_simulate and not sensitivity)
-    if sensitivity:
-        result = _with_sensitivity(problem, result, show, simulate=not args.no_simulate)
-    out_dir = args.out or Path("results") / problem.name
-    data = result.to_json()
-    data["command"] = ["synth", *sys.argv[1:]]
-    data["problem_file"] = str(args.problem)
-    data["problem_file_resolved"] = str(Path(args.problem).resolve())  # lets `report` find it from any directory
-    data["problem_sha256"] = problem_digest(args.problem)
-    path = out_dir / "result.json"
-    _write_set(out_dir, data, reports=not args.no_report)
+    extras = {"command": ["synth", *sys.argv[1:]], "problem_file": str(args.problem),
+              "problem_file_resolved": str(Path(args.problem).resolve()),  # lets `report` find it from any directory
+              "problem_sha256": problem_digest(args.problem)}
+    # with the sensitivity, the simulation and the report run beside its re-solves (two cores; same values)
+    ahead = None
+    if sensitivity and not (args.no_simulate and args.no_report):
+        from synth.report.ahead import Ahead
+
+        ahead = Ahead.start(problem, simulate=not args.no_simulate, reports=not args.no_report)
+    from synth.pipeline import solve   # after the helper's fork: it does not need the optimizer
+
+    try:
+        result = solve(problem, method=args.method, simulate=not args.no_simulate and not sensitivity)
+        if sensitivity:
+            result = _with_sensitivity(problem, result, show, simulate=not args.no_simulate, ahead=ahead, extras=extras)
+        out_dir = args.out or Path("results") / problem.name
+        data = {**result.to_json(), **extras}
+        path = out_dir / "result.json"
+        _write_set(out_dir, data, reports=not args.no_report, ahead=ahead)
+    finally:
+        if ahead is not None:
+            ahead.close()
     if args.json:
         _print_json(data)
     else:
@@ -218,13 +227,22 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     return EXIT_OK if result.verified else EXIT_NO_DESIGN
 
 
-def _with_sensitivity(problem: Any, result: Any, show: Any, simulate: bool = False) -> Any:
+def _with_sensitivity(problem: Any, result: Any, show: Any, simulate: bool = False, ahead: Any = None,
+                      extras: dict[str, Any] | None = None) -> Any:
     """``result`` with each verified joint's sensitivity and robustness curve, and with
-    ``simulate`` its simulation too, run beside the re-solves (:func:`synth.sensitivity.with_analyses`);
-    prints the re-solves' total time."""
+    ``simulate`` its simulation too, run beside the re-solves: by the ``ahead`` helper (with the
+    report's first figures) while this process runs every re-solve, else in this process while a
+    forked child runs part of them (:func:`synth.sensitivity.with_analyses`); prints the re-solves' time."""
     from synth.sensitivity import with_analyses
 
-    result, solves, seconds = with_analyses(problem, result, simulate=simulate)
+    if ahead is not None:
+        ahead.prepare(problem, result, extras or {})
+    result, solves, seconds = with_analyses(problem, result, simulate=simulate and ahead is None)
+    if ahead is not None and simulate:
+        from synth.pipeline import simulations, with_simulations
+
+        sims = ahead.simulations()
+        result = with_simulations(result, sims if sims is not None else simulations(problem, result))
     if show is not None and solves:
         show.print(f"sensitivity: {solves} re-solves in {seconds:.1f} s")
     return result
@@ -234,7 +252,7 @@ REPORT_SET = ("report.html", "report.md", "report.json", "report_figures")
 """The reports ``solve`` writes beside ``result.json``: one set with it."""
 
 
-def _write_set(out_dir: Path, data: dict[str, Any], reports: bool = True) -> None:
+def _write_set(out_dir: Path, data: dict[str, Any], reports: bool = True, ahead: Any = None) -> None:
     """Write ``result.json`` and its reports as ONE set: all or nothing of a run replaces the last.
 
     Everything is written into a temporary sibling folder ``DIR/.tmp-XXXX/`` first (result.json,
@@ -253,6 +271,8 @@ def _write_set(out_dir: Path, data: dict[str, Any], reports: bool = True) -> Non
         The result.json content.
     reports : bool
         Also render report.{html,md,json}.
+    ahead : synth.report.ahead.Ahead, optional
+        The solve's helper process: it writes the reports (this process does when it does not).
     """
     from synth.files import signals_held, write_json_atomic
 
@@ -260,7 +280,7 @@ def _write_set(out_dir: Path, data: dict[str, Any], reports: bool = True) -> Non
     tmp = Path(tempfile.mkdtemp(prefix=".tmp-", dir=out_dir))
     try:
         write_json_atomic(tmp / "result.json", data)
-        if reports:
+        if reports and (ahead is None or not ahead.write_reports(tmp / "result.json")):
             _write_reports(tmp / "result.json")
         with signals_held():
             for name in REPORT_SET:
@@ -275,6 +295,8 @@ def _write_set(out_dir: Path, data: dict[str, Any], reports: bool = True) -> Non
                     dest.unlink()
             os.replace(tmp / "result.json", out_dir / "result.json")
     finally:
+        if ahead is not None:
+            ahead.close()   # killed before its folder goes: it writes nothing more
         shutil.rmtree(tmp, ignore_errors=True)
 
 

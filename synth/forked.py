@@ -11,22 +11,22 @@ exception is raised here as in a serial run and, for jobs that are independent (
 state another starts from), the values are the serial ones in every case.
 
 It runs everything here instead when forking cannot pay or is unsafe: :data:`PARALLEL` is off,
-there are fewer than two jobs, ``os.fork`` is missing, only one CPU is available, this is not the
-main thread, another :func:`run` is already active in this process (no grandchildren, no third
-process on two cores), or the machine is busy (:func:`idle_cpu`, by the 1-minute load average
-and the tasks running right now: on a busy machine the child would only compete with this process).
+fewer than two jobs, no ``os.fork``, one CPU, not the main thread, another :func:`run` or a
+:class:`Helper` active in this process (no third process on two cores), or a busy machine
+(:func:`idle_cpu`: the 1-minute load average and the tasks running right now).
 
-The child resets SIGINT and SIGTERM to their defaults and lets go of the parent's signal wake-up
-pipe, asks the kernel to kill it when this process dies (Linux ``PR_SET_PDEATHSIG``: a parent
-that leaves through ``os._exit`` leaves no orphan), runs an optional ``setup`` hook, and leaves
-through ``os._exit`` (none of the parent's clean-up runs twice).  An exception or interrupt here
-(SIGINT, or SIGTERM made one by the CLI) kills the child and waits for it before it propagates.
+The child takes the default SIGINT and SIGTERM, not the parent's wake-up pipe, is killed when
+this process dies (Linux ``PR_SET_PDEATHSIG``), runs an optional ``setup`` and leaves through
+``os._exit``.  An exception or interrupt here kills the child and waits for it before it propagates.
+:class:`Helper` is the other shape: one forked process serving calls in order (forked early).
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import pickle
+import select
 import signal
 import struct
 import threading
@@ -35,12 +35,12 @@ from typing import Any, Callable, Sequence
 
 from synth.files import signals_held
 
-__all__ = ["ONE_THREAD", "GRACE_FACTOR", "GRACE_S", "PARALLEL", "cpus", "idle_cpu", "run", "should_fork", "split"]
+__all__ = ["ONE_THREAD", "GRACE_FACTOR", "GRACE_S", "HELPER_TIMEOUT_S", "PARALLEL", "Helper", "cpus", "idle_cpu", "run",
+           "should_fork", "split"]
 
 ONE_THREAD = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-"""Thread-count variables synth sets to 1 unless already set (the CLI for its own process, a sweep
-for its local workers): its arrays are small, so a BLAS pool only spins, and two processes on two
-cores should not each run a pool."""
+"""Thread-count variables synth sets to 1 unless set (the CLI, a sweep's local workers): its arrays
+are small, so a BLAS pool only spins, and two processes on two cores should not each run one."""
 
 PARALLEL = True
 """Fork a child for part of the jobs when the machine allows it (switch off for a serial reference)."""
@@ -48,6 +48,9 @@ GRACE_S = 2.0
 """Seconds the child is given beyond the expected time of its share once this process is done."""
 GRACE_FACTOR = 4.0
 """The expected time of the child's share, from this process's own pace, times this factor."""
+
+HELPER_TIMEOUT_S = 120.0
+"""Seconds :meth:`Helper.reply` waits before it gives the helper up (the caller does the work)."""
 
 _FRAME = struct.Struct("<Q")
 _active = False   # a run is forking in this process (or this is a child): nested runs stay serial
@@ -162,18 +165,24 @@ def _die_with_parent(parent: int) -> None:
         os._exit(1)
 
 
+def _as_child(parent: int) -> None:  # pragma: no cover - runs in the child
+    """A forked child's signals: the defaults (the parent handles interrupts and kills it), not the
+    parent's watchdog wake-up pipe, and killed when the parent dies."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    try:
+        signal.set_wakeup_fd(-1)
+    except ValueError:
+        pass
+    _die_with_parent(parent)
+
+
 def _child(jobs: Sequence[Callable[[], Any]], mine: list[int], w: int, parent: int,
            setup: Callable[[], None] | None) -> None:  # pragma: no cover - runs in the child
     """The forked child: run ``mine``, send one ``(index, value)`` frame per job that returned, exit."""
     code = 1
     try:
-        signal.signal(signal.SIGINT, signal.SIG_DFL)    # the parent handles interrupts and kills the child
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
-        try:
-            signal.set_wakeup_fd(-1)                      # the parent's watchdog pipe is not the child's
-        except ValueError:
-            pass
-        _die_with_parent(parent)
+        _as_child(parent)
         if setup is not None:
             setup()
         with os.fdopen(w, "wb", buffering=0) as pipe:
@@ -190,11 +199,8 @@ def _child(jobs: Sequence[Callable[[], Any]], mine: list[int], w: int, parent: i
 
 
 def _drain(r: int, chunks: list[bytes]) -> None:
-    """Read the pipe as the child writes (a full pipe would stall it until this side is done).
-
-    An interrupt that lands while :func:`run` is starting this thread can leave it running after
-    ``run`` closed its end of the pipe: the read then fails with EBADF, and there is nothing left
-    to read (an uncaught error here printed a traceback after "interrupted", which it must not)."""
+    """Read the pipe as the child writes (a full pipe would stall it).  After an interrupt ``run``
+    may close the pipe under this thread: EBADF, nothing left to read (and no traceback)."""
     try:
         while chunk := os.read(r, 1 << 20):
             chunks.append(chunk)
@@ -313,3 +319,130 @@ def run(jobs: Sequence[Callable[[], Any]], weights: Sequence[float] | None = Non
     for i in there:
         done[i] = got[i] if i in got else jobs[i]()
     return [done[i] for i in range(len(jobs))]
+
+
+class Helper:
+    """A forked process that runs the calls sent to it, in order, while this process goes on.
+
+    Forked early (e.g. before a long search, to import and prepare what follows it), it starts
+    from a copy of this process as it is then; :meth:`call` sends ``(function, args)`` (pickled),
+    :meth:`reply` returns the oldest call's outcome.  While it lives, :func:`run` stays serial
+    here and in it (no third process on two cores).  The child is set up as :func:`run`'s
+    (default signals, killed when this process dies, ``os._exit``); :meth:`close` kills it.
+    """
+
+    def __init__(self, pid: int, send: int, receive: int) -> None:
+        self.pid, self._send, self._receive = pid, send, receive
+
+    @classmethod
+    def start(cls, setup: Callable[[], None] | None = None, fork: bool | None = None) -> "Helper | None":
+        """Fork a helper when :func:`should_fork` allows a second process now (or ``fork``); None otherwise.
+
+        Parameters
+        ----------
+        setup : callable, optional
+            Run in the helper first (e.g. imports); an exception there is ignored.
+        fork : bool, optional
+            Override :func:`should_fork` (never from another thread or inside a run).
+
+        Returns
+        -------
+        Helper or None
+        """
+        global _active
+        wanted = should_fork(2) if fork is None else fork
+        if not wanted or _active or not hasattr(os, "fork") or threading.current_thread() is not threading.main_thread():
+            return None
+        (r1, w1), (r2, w2), parent = os.pipe(), os.pipe(), os.getpid()
+        with signals_held():
+            try:
+                pid = os.fork()
+            except OSError:
+                pid = -1
+            if pid == 0:  # pragma: no cover - the helper leaves through os._exit
+                os.close(w1), os.close(r2)
+                _serve(r1, w2, parent, setup)
+        os.close(r1), os.close(w2)
+        if pid < 0:
+            os.close(w1), os.close(r2)
+            return None
+        _active = True
+        return cls(pid, w1, r2)
+
+    def call(self, fn: Callable[..., Any], *args: Any) -> None:
+        """Send one call; its outcome is a later :meth:`reply`.
+
+        Parameters
+        ----------
+        fn : callable
+            A module-level function (pickled by name).
+        *args
+            Its arguments.
+        """
+        if self.pid > 0:
+            try:
+                _write_all(self._send, pickle.dumps((fn, args), protocol=pickle.HIGHEST_PROTOCOL))
+            except OSError:   # the helper is gone: its reply says so
+                self.close()
+
+    def reply(self, timeout: float = HELPER_TIMEOUT_S) -> tuple[bool, Any]:
+        """The outcome of the oldest call not yet replied to.
+
+        Parameters
+        ----------
+        timeout : float
+            Seconds to wait; then the helper is killed.
+
+        Returns
+        -------
+        tuple
+            ``(True, value)``, or ``(False, reason)`` when the call raised there or the helper is
+            gone (died, overdue, closed): the caller then does the work itself.
+        """
+        if self.pid <= 0:
+            return False, "the helper is closed"
+        deadline, got = time.monotonic() + timeout, b""
+        while len(got) < _FRAME.size or len(got) < _FRAME.size + _FRAME.unpack_from(got)[0]:
+            left = deadline - time.monotonic()
+            chunk = os.read(self._receive, 1 << 20) if left > 0 and select.select([self._receive], [], [], left)[0] else b""
+            if not chunk:
+                self.close()
+                return False, "the helper died or is overdue"
+            got += chunk
+        return pickle.loads(got[_FRAME.size:])   # our own fork wrote it (one reply at a time: nothing follows)
+
+    def close(self) -> None:
+        """Kill the helper and wait for it (idempotent); :func:`run` may fork again."""
+        global _active
+        if self.pid > 0:
+            _kill(self.pid)
+            os.close(self._send), os.close(self._receive)
+            self.pid = -1
+            _active = False
+
+
+def _write_all(fd: int, data: bytes) -> None:
+    """Write one frame (its length, then ``data``) in full."""
+    view = memoryview(_FRAME.pack(len(data)) + data)
+    while view:
+        view = view[os.write(fd, view):]
+
+
+def _serve(r: int, w: int, parent: int, setup: Callable[[], None] | None) -> None:  # pragma: no cover - the helper
+    """The helper's loop: read ``(fn, args)`` frames, run each, write ``(ok, value)`` frames; leave at EOF."""
+    global _active
+    _active = True
+    try:
+        _as_child(parent)
+        with contextlib.suppress(Exception):
+            setup() if setup is not None else None
+        with os.fdopen(r, "rb") as pipe:
+            while head := pipe.read(_FRAME.size):
+                fn, args = pickle.loads(pipe.read(_FRAME.unpack(head)[0]))
+                try:
+                    data = pickle.dumps((True, fn(*args)), protocol=pickle.HIGHEST_PROTOCOL)
+                except Exception as exc:   # the caller does it itself, and raises it there
+                    data = pickle.dumps((False, f"{type(exc).__name__}: {exc}"), protocol=pickle.HIGHEST_PROTOCOL)
+                _write_all(w, data)
+    finally:
+        os._exit(0)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -109,17 +110,17 @@ def render(context: Any) -> list[Figure]:
     out: list[Figure] = []
     jobs: list[tuple[str, Any]] = []
     c = context.curves
-    if c:
-        jobs += [("Bode plot", lambda: bode(c)), ("transparency error", lambda: errors(c)),
-                 ("margins", lambda: margins(c, context.data.get("certificate")))]
+    if c:   # partials: their arguments are the figure's inputs (parallel.draw may keep figures by them)
+        jobs += [("Bode plot", partial(bode, c)), ("transparency error", partial(errors, c)),
+                 ("margins", partial(margins, c, context.data.get("certificate")))]
     for name, tr in (context.traces or {}).items():
         metrics = ((context.data or {}).get("experiments") or {}).get(name)  # the numbers the table beside it shows
-        jobs.append((f"scenario {name}", lambda name=name, tr=tr, m=metrics: experiment(name, tr, m)))
+        jobs.append((f"scenario {name}", partial(experiment, name, tr, metrics)))
     d = context.data or {}
     r = d.get("robustness") or {}
     if d.get("verified") and r.get("curve"):   # the figure of "What limits this design" (synth.report.robustness)
-        jobs.append(("price of robustness", lambda: curve_figure(r["curve"], r.get("damping_uncertainty"),
-                                                                d.get("objective"), d.get("metric"))))
+        jobs.append(("price of robustness", partial(curve_figure, r["curve"], r.get("damping_uncertainty"),
+                                                    d.get("objective"), d.get("metric"))))
     with rc_context(STYLE), quiet_gc():
         outcomes = parallel.draw(jobs)   # two cores: a forked child draws about half of them
     for (what, _), (ok, fig) in zip(jobs, outcomes):

@@ -14,11 +14,16 @@ case; an interrupt here kills the child before it propagates (all of that is
 
 from __future__ import annotations
 
+import dataclasses
+import functools
+import hashlib
 from typing import Any, Callable
+
+import numpy as np
 
 from synth import forked
 
-__all__ = ["PARALLEL", "WEIGHTS", "draw", "split"]
+__all__ = ["PARALLEL", "WEIGHTS", "digest", "draw", "remember", "split"]
 
 PARALLEL = True
 """Fork a child to draw part of the figures when the machine allows it (tests switch it off)."""
@@ -80,6 +85,66 @@ def _fresh_fonts() -> None:
     canvas.reset_parser()
 
 
+_DRAWN: dict[tuple[str, str], Any] | None = None   # remember(): figures drawn, by what and the digest of their inputs
+
+
+def remember() -> None:
+    """From now on, keep every figure drawn in this process, keyed by its name, its function and
+    the :func:`digest` of its arguments: a job of :func:`draw` whose key is kept is not drawn
+    again (the same inputs draw the same PNG bytes).  Used by the process that draws a report
+    ahead (:mod:`synth.report.ahead`)."""
+    global _DRAWN
+    if _DRAWN is None:
+        _DRAWN = {}
+
+
+def digest(value: Any) -> str:
+    """SHA-256 of ``value``'s content: dicts (in order), lists, tuples, strings, numbers, numpy arrays
+    (dtype, shape, bytes), dataclasses and pydantic models (their fields); others by ``repr``.
+
+    Parameters
+    ----------
+    value : Any
+
+    Returns
+    -------
+    str
+        64 hex digits.
+    """
+    h = hashlib.sha256()
+    _feed(h, value)
+    return h.hexdigest()
+
+
+def _feed(h: Any, v: Any) -> None:
+    if isinstance(v, np.ndarray):
+        h.update(f"a{v.dtype.str}{v.shape}".encode())
+        h.update(np.ascontiguousarray(v).tobytes())
+    elif isinstance(v, dict):
+        h.update(f"d{len(v)}".encode())
+        for k, x in v.items():
+            _feed(h, k), _feed(h, x)
+    elif isinstance(v, (list, tuple)):
+        h.update(f"{type(v).__name__}{len(v)}".encode())
+        for x in v:
+            _feed(h, x)
+    elif dataclasses.is_dataclass(v) and not isinstance(v, type):
+        h.update(f"D{type(v).__qualname__}".encode())
+        _feed(h, {f.name: getattr(v, f.name) for f in dataclasses.fields(v)})
+    elif hasattr(v, "model_dump") and not isinstance(v, type):
+        h.update(f"M{type(v).__qualname__}".encode())
+        _feed(h, v.model_dump())
+    else:   # str, int, float (repr is exact), bool, None, numpy scalars
+        h.update(f"{type(v).__name__}:{v!r};".encode())
+
+
+def _key(job: Job) -> tuple[str, str] | None:
+    fn = job[1]
+    if _DRAWN is None or not isinstance(fn, functools.partial):
+        return None
+    return job[0], digest((fn.func.__module__, fn.func.__qualname__, fn.args, fn.keywords))
+
+
 def draw(jobs: list[Job]) -> list[Outcome]:
     """Run the drawing jobs, in parallel with one forked child when possible; outcomes in job order.
 
@@ -91,7 +156,16 @@ def draw(jobs: list[Job]) -> list[Outcome]:
     Returns
     -------
     list of Outcome
-        ``(True, figure)`` or ``(False, "ExceptionName: message")`` for each job, in order.
+        ``(True, figure)`` or ``(False, "ExceptionName: message")`` for each job, in order; after
+        :func:`remember`, a figure kept from a job of the same key is not drawn again.
     """
-    return forked.run([lambda j=j: _one(j) for j in jobs], _weights([what for what, _ in jobs]),
-                      setup=_fresh_fonts, head_start=HEAD_START, fork=_usable(len(jobs)))
+    keys = [_key(j) for j in jobs]
+    kept = {i: (True, _DRAWN[k]) for i, k in enumerate(keys) if _DRAWN is not None and k in _DRAWN}
+    todo = [i for i in range(len(jobs)) if i not in kept]
+    outs = forked.run([lambda j=jobs[i]: _one(j) for i in todo], _weights([jobs[i][0] for i in todo]),
+                      setup=_fresh_fonts, head_start=HEAD_START, fork=_usable(len(todo)))
+    for i, out in zip(todo, outs):
+        kept[i] = out
+        if _DRAWN is not None and keys[i] is not None and out[0]:
+            _DRAWN[keys[i]] = out[1]
+    return [kept[i] for i in range(len(jobs))]
