@@ -9,11 +9,14 @@ after one untimed warm-up run (numba's on-disk cache and matplotlib's font cache
 * the baseline, measured in the same run: ``python -c "import numpy"`` (the start-up every command
   pays), so the ratios compare machines and loads;
 * the issue's goals (#12): the whole command ≤ 2.0 s, and ≤ 1.0 s with ``--no-simulate --no-report``;
-* two cores (synth/forked.py: the sensitivity re-solves and the simulation, then the report
-  figures, shared with a forked child): the default command with forking switched off
+* two cores (the default command forks a helper before its search, synth/report/ahead.py: it
+  imports the simulator and matplotlib meanwhile, then simulates and draws the report while this
+  process runs the sensitivity re-solves; ``--no-simulate --no-report`` shares its re-solves with
+  a forked child, synth/forked.py): the default command with forking switched off
   (``synth.forked.PARALLEL = False``) against forking forced whatever the load, alternated
   ``REPEAT`` times in the same run, medians and their ratio (on a machine whose other core is
-  busy the ratio tends to 1: there is no idle core to gain);
+  busy the ratio tends to 1: there is no idle core to gain); and the CPU time on either side of
+  the first fork, which estimates what two idle cores would take even on a loaded machine;
 * one ``--no-sensitivity`` run split into phases, timed inside the subprocess by wrapping the
   functions the CLI calls (start-up and the first imports; load; the search and certificate; the
   simulation, numba's start-up included; report content, figures and the three writes; the tables).
@@ -52,29 +55,30 @@ FORKING = {
 }
 """The two-cores comparison: what each variant sets before running the CLI's main()."""
 WRAP = "import sys\n{setup}\nimport synth.cli as cli\nsys.exit(cli.main(sys.argv[1:]))"
-# The two forked phases by CPU time: this process's and its (reaped) children's, per phase.
+# CPU time on either side of the first fork (the solve's helper, or a forked child): this process's
+# before and after it, and its (reaped) children's.
 CPU_PROBE = r"""
 import sys, time, json, resource
 {setup}
-import synth.cli as cli, synth.report.figures as figures
-laps = {{}}
-def kids():
-    u = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return u.ru_utime + u.ru_stime
-def wrap(mod, name, label):
-    f = getattr(mod, name)
-    def timed(*a, **k):
-        t, c, k0 = time.perf_counter(), time.process_time(), kids()
-        try:
-            return f(*a, **k)
-        finally:
-            w, c1, k1 = laps.get(label, (0.0, 0.0, 0.0))
-            laps[label] = (w + time.perf_counter() - t, c1 + time.process_time() - c, k1 + kids() - k0)
-    setattr(mod, name, timed)
-wrap(cli, "_with_sensitivity", "simulation + sensitivity")
-wrap(figures, "render", "report figures")
+import synth.cli as cli, synth.forked as forked
+at = []
+def mark():
+    if not at:
+        at.append(time.process_time())
+real_run, real_start = forked.run, forked.Helper.start.__func__
+def run(*a, **k):
+    mark()
+    return real_run(*a, **k)
+def start(cls, *a, **k):
+    mark()
+    return real_start(cls, *a, **k)
+forked.run, forked.Helper.start = run, classmethod(start)
 code = cli.main(sys.argv[1:])
-sys.stderr.write("LAPS " + json.dumps(laps) + "\n")
+u, s = resource.getrusage(resource.RUSAGE_CHILDREN), resource.getrusage(resource.RUSAGE_SELF)
+here = s.ru_utime + s.ru_stime
+fork = at[0] if at else time.process_time()
+sys.stderr.write("CPU " + json.dumps({{"before": here - (time.process_time() - fork), "after": time.process_time() - fork,
+                                      "children": u.ru_utime + u.ru_stime}}) + "\n")
 sys.exit(code)
 """
 
@@ -154,14 +158,15 @@ def _two_cores(py: str, out: Path) -> None:
     print(f"two cores (synth/forked.py), the default command, alternated, median of {REPEAT}: forking off {off:.3f} s, "
           f"forced {on:.3f} s, ratio {on / off:.2f}  (runs off {', '.join(f'{r:.2f}' for r in runs['forking off'])}; "
           f"forced {', '.join(f'{r:.2f}' for r in runs['forking forced'])}); load average now {_load()}")
-    print("  the forked phases by CPU time, one run each (what two idle cores would take: the longer of this "
-          "process's and its child's; steady under load):")
+    print("  CPU s on either side of the first fork, one run each (this process before it, after it, and its "
+          "children; two idle cores would take about before + the longer of after and children; steady under load):")
     for label, setup in FORKING.items():
-        proc = subprocess.run([py, "-c", CPU_PROBE.format(setup=setup), "solve", PROBLEM, "--out", str(out)],
-                              cwd=ROOT, check=True, capture_output=True, text=True)
-        laps = json.loads(next(x for x in proc.stderr.splitlines() if x.startswith("LAPS ")).removeprefix("LAPS "))
-        print(f"    {label:<16}" + "; ".join(f"{k} {w:.2f} s wall, CPU here {c:.2f} s + child {kc:.2f} s, longer "
-                                             f"{max(c, kc):.2f} s" for k, (w, c, kc) in laps.items()))
+        for extra in ((), ("--no-simulate", "--no-report")):
+            proc = subprocess.run([py, "-c", CPU_PROBE.format(setup=setup), "solve", PROBLEM, "--out", str(out), *extra],
+                                  cwd=ROOT, check=True, capture_output=True, text=True)
+            c = json.loads(next(x for x in proc.stderr.splitlines() if x.startswith("CPU ")).removeprefix("CPU "))
+            print(f"    {label:<16}{' '.join(extra) or 'default':<28} before {c['before']:.2f}, after {c['after']:.2f}, "
+                  f"children {c['children']:.2f}: about {c['before'] + max(c['after'], c['children']):.2f} s on two idle cores")
 
 
 def run() -> None:

@@ -239,7 +239,7 @@ def _with_sensitivity(problem: Any, result: Any, show: Any, simulate: bool = Fal
         ahead.prepare(problem, result, extras or {})
     result, solves, seconds = with_analyses(problem, result, simulate=simulate and ahead is None)
     if ahead is not None and simulate:
-        from synth.pipeline import simulations, with_simulations
+        from synth.report.ahead import simulations, with_simulations
 
         sims = ahead.simulations()
         result = with_simulations(result, sims if sims is not None else simulations(problem, result))

@@ -29,6 +29,7 @@ import pickle
 import select
 import signal
 import struct
+import sys
 import threading
 import time
 from typing import Any, Callable, Sequence
@@ -166,8 +167,7 @@ def _die_with_parent(parent: int) -> None:
 
 
 def _as_child(parent: int) -> None:  # pragma: no cover - runs in the child
-    """A forked child's signals: the defaults (the parent handles interrupts and kills it), not the
-    parent's watchdog wake-up pipe, and killed when the parent dies."""
+    """A forked child: default signals (the parent kills it), no wake-up pipe, dies with the parent."""
     signal.signal(signal.SIGINT, signal.SIG_DFL)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     try:
@@ -354,6 +354,8 @@ class Helper:
         if not wanted or _active or not hasattr(os, "fork") or threading.current_thread() is not threading.main_thread():
             return None
         (r1, w1), (r2, w2), parent = os.pipe(), os.pipe(), os.getpid()
+        with contextlib.suppress(Exception):   # nothing buffered here is written twice
+            sys.stdout.flush(), sys.stderr.flush()
         with signals_held():
             try:
                 pid = os.fork()
@@ -396,8 +398,7 @@ class Helper:
         Returns
         -------
         tuple
-            ``(True, value)``, or ``(False, reason)`` when the call raised there or the helper is
-            gone (died, overdue, closed): the caller then does the work itself.
+            ``(True, value)``, or ``(False, reason)``: it raised there, or the helper is gone.
         """
         if self.pid <= 0:
             return False, "the helper is closed"

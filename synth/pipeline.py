@@ -36,7 +36,7 @@ from synth.spec.problem import Joint, Problem
 from synth.result import JointResult, DesignResult
 
 __all__ = ["METHODS", "baseline_designs", "check_joint", "joint_witness", "at_corner", "simulate_witness", "verdict_summary",
-           "check", "simulations", "solve", "solve_joint", "paper_rules_design", "diagnose", "with_simulations"]
+           "check", "solve", "solve_joint", "paper_rules_design", "diagnose"]
 
 METHODS = ("optimize", "paper-rules")
 
@@ -303,39 +303,3 @@ def solve_joint(problem: Problem, joint: Joint, method: str, simulate: bool = Tr
         discrete=discrete_json(gains if gains is not None else ref, joint),
         delay_model_comparison=extra.delay_model_comparison if extra else None,
         margins=extra.margins if extra else None)
-
-
-def simulations(problem: Problem, result: DesignResult) -> list[dict[str, Any]]:
-    """The time-domain verification of each verified joint of ``result`` (solved without it), in order.
-
-    Parameters
-    ----------
-    problem : Problem
-    result : DesignResult
-
-    Returns
-    -------
-    list of dict
-        :func:`synth.sim.experiments.verification_metrics` of each verified joint.
-    """
-    from synth.sim.experiments import verification_metrics
-
-    joints = {j.name: j for j in problem.joints or []}
-    return [verification_metrics(problem, joints[j.name], j.gains) for j in result.joints if j.verified]  # type: ignore[arg-type]
-
-
-def with_simulations(result: DesignResult, sims: list[dict[str, Any]]) -> DesignResult:
-    """``result`` with :func:`simulations`' values as its verified joints' ``simulation``.
-
-    Parameters
-    ----------
-    result : DesignResult
-    sims : list of dict
-        One per verified joint, in order.
-
-    Returns
-    -------
-    DesignResult
-    """
-    it = iter(sims)
-    return replace(result, joints=tuple(replace(j, simulation=next(it)) if j.verified else j for j in result.joints))

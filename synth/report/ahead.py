@@ -17,6 +17,7 @@ the reports are those of a serial run; whatever the helper does not deliver, the
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import os
 import shutil
@@ -24,7 +25,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-__all__ = ["PROVISIONAL", "Ahead", "prepare", "reports", "setup"]
+__all__ = ["PROVISIONAL", "Ahead", "prepare", "reports", "setup", "simulations", "with_simulations"]
 
 PROVISIONAL = "provisional-result.json"
 """Name of the provisional result.json, in the scratch folder the CLI gives (removed once read)."""
@@ -87,8 +88,6 @@ def prepare(problem: Any, result: Any, extras: dict[str, Any], simulate: bool, s
     list of dict or None
         The simulations (one per verified joint), or None without ``simulate``.
     """
-    from synth.pipeline import simulations, with_simulations
-
     sims = simulations(problem, result) if simulate else None
     if scratch is not None:
         from synth import report
@@ -101,6 +100,45 @@ def prepare(problem: Any, result: Any, extras: dict[str, Any], simulate: bool, s
         finally:
             os.unlink(path)
     return sims
+
+
+def simulations(problem: Any, result: Any) -> list[dict[str, Any]]:
+    """The time-domain verification of each verified joint of ``result`` (solved without it), in order.
+
+    Here rather than in :mod:`synth.pipeline`: the helper needs no optimizer.
+
+    Parameters
+    ----------
+    problem : Problem
+    result : DesignResult
+
+    Returns
+    -------
+    list of dict
+        :func:`synth.sim.experiments.verification_metrics` of each verified joint.
+    """
+    from synth.sim.experiments import verification_metrics
+
+    joints = {j.name: j for j in problem.joints or []}
+    return [verification_metrics(problem, joints[j.name], j.gains) for j in result.joints if j.verified]
+
+
+def with_simulations(result: Any, sims: list[dict[str, Any]]) -> Any:
+    """``result`` with :func:`simulations`' values as its verified joints' ``simulation``.
+
+    Parameters
+    ----------
+    result : DesignResult
+    sims : list of dict
+        One per verified joint, in order.
+
+    Returns
+    -------
+    DesignResult
+    """
+    it = iter(sims)
+    return dataclasses.replace(result, joints=tuple(dataclasses.replace(j, simulation=next(it)) if j.verified else j
+                                                    for j in result.joints))
 
 
 def reports(result_path: str) -> bool:
