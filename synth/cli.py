@@ -198,18 +198,19 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     extras = {"command": ["synth", *sys.argv[1:]], "problem_file": str(args.problem),
               "problem_file_resolved": str(Path(args.problem).resolve()),  # lets `report` find it from any directory
               "problem_sha256": problem_digest(args.problem)}
-    # with the sensitivity, the simulation and the report run beside its re-solves (two cores; same values)
+    # a helper process simulates and draws the report (beside the re-solves): two cores, the same values
     ahead = None
-    if sensitivity and not (args.no_simulate and args.no_report):
+    if not (args.no_simulate and args.no_report):
         from synth.report.ahead import Ahead
 
         ahead = Ahead.start(problem, simulate=not args.no_simulate, reports=not args.no_report)
     from synth.pipeline import solve   # after the helper's fork: it does not need the optimizer
 
     try:
-        result = solve(problem, method=args.method, simulate=not args.no_simulate and not sensitivity)
-        if sensitivity:
-            result = _with_sensitivity(problem, result, show, simulate=not args.no_simulate, ahead=ahead, extras=extras)
+        result = solve(problem, method=args.method, simulate=not args.no_simulate and not sensitivity and ahead is None)
+        if sensitivity or ahead is not None:
+            result = _with_sensitivity(problem, result, show, simulate=not args.no_simulate, ahead=ahead, extras=extras,
+                                       analyse=sensitivity)
         out_dir = args.out or Path("results") / problem.name
         data = {**result.to_json(), **extras}
         path = out_dir / "result.json"
@@ -228,8 +229,8 @@ def _cmd_solve(args: argparse.Namespace) -> int:
 
 
 def _with_sensitivity(problem: Any, result: Any, show: Any, simulate: bool = False, ahead: Any = None,
-                      extras: dict[str, Any] | None = None) -> Any:
-    """``result`` with each verified joint's sensitivity and robustness curve, and with
+                      extras: dict[str, Any] | None = None, analyse: bool = True) -> Any:
+    """``result`` with (``analyse``) each verified joint's sensitivity and robustness curve, and with
     ``simulate`` its simulation too, run beside the re-solves: by the ``ahead`` helper (with the
     report's first figures) while this process runs every re-solve, else in this process while a
     forked child runs part of them (:func:`synth.sensitivity.with_analyses`); prints the re-solves' time."""
@@ -237,7 +238,9 @@ def _with_sensitivity(problem: Any, result: Any, show: Any, simulate: bool = Fal
 
     if ahead is not None:
         ahead.prepare(problem, result, extras or {})
-    result, solves, seconds = with_analyses(problem, result, simulate=simulate and ahead is None)
+    solves, seconds = 0, 0.0
+    if analyse:
+        result, solves, seconds = with_analyses(problem, result, simulate=simulate and ahead is None)
     if ahead is not None and simulate:
         from synth.report.ahead import simulations, with_simulations
 

@@ -1,23 +1,20 @@
 """Independent jobs on two cores: a forked child runs part of them while this process runs the rest.
 
-:func:`run` takes a list of jobs (callables without arguments) and returns their values in
-order, exactly what running them one after the other here would return.  Where it can, it forks
-once: the child (a copy of this process: its imports, compiled problems and caches, so a job
-starts from the same state on either side) runs about half of the jobs, balanced by their
-expected costs (:func:`split`), and sends each value back through a pipe as soon as it has it
-(pickled); this process runs the others meanwhile.  Whatever the child does not deliver (a job
-that raised there, a child that died, was killed or is overdue) is run here afterwards, so an
-exception is raised here as in a serial run and, for jobs that are independent (none changes the
-state another starts from), the values are the serial ones in every case.
+:func:`run` takes jobs (callables without arguments) and returns their values in order, what
+running them one after the other here would return.  Where it can, it forks once: the child (a
+copy of this process: imports, compiled problems, caches) runs about half of the jobs, balanced
+by their expected costs (:func:`split`), and sends each value back through a pipe (pickled) while
+this process runs the others.  What the child does not deliver (a job that raised there, a child
+that died or is overdue) is run here, so exceptions and, for independent jobs, values are the
+serial ones in every case.
 
 It runs everything here instead when forking cannot pay or is unsafe: :data:`PARALLEL` is off,
 fewer than two jobs, no ``os.fork``, one CPU, not the main thread, another :func:`run` or a
 :class:`Helper` active in this process (no third process on two cores), or a busy machine
 (:func:`idle_cpu`: the 1-minute load average and the tasks running right now).
 
-The child takes the default SIGINT and SIGTERM, not the parent's wake-up pipe, is killed when
-this process dies (Linux ``PR_SET_PDEATHSIG``), runs an optional ``setup`` and leaves through
-``os._exit``.  An exception or interrupt here kills the child and waits for it before it propagates.
+The child takes the default SIGINT and SIGTERM, no wake-up pipe, dies with this process (Linux
+``PR_SET_PDEATHSIG``) and leaves through ``os._exit``; an interrupt here kills it first.
 :class:`Helper` is the other shape: one forked process serving calls in order (forked early).
 """
 
@@ -32,12 +29,12 @@ import struct
 import sys
 import threading
 import time
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Iterator, Sequence
 
 from synth.files import signals_held
 
-__all__ = ["ONE_THREAD", "GRACE_FACTOR", "GRACE_S", "HELPER_TIMEOUT_S", "PARALLEL", "Helper", "cpus", "idle_cpu", "run",
-           "should_fork", "split"]
+__all__ = ["ONE_THREAD", "GRACE_FACTOR", "GRACE_S", "HELPER_TIMEOUT_S", "PARALLEL", "Helper", "caller_waiting", "cpus",
+           "idle_cpu", "lent", "run", "should_fork", "split"]
 
 ONE_THREAD = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 """Thread-count variables synth sets to 1 unless set (the CLI, a sweep's local workers): its arrays
@@ -49,12 +46,12 @@ GRACE_S = 2.0
 """Seconds the child is given beyond the expected time of its share once this process is done."""
 GRACE_FACTOR = 4.0
 """The expected time of the child's share, from this process's own pace, times this factor."""
-
 HELPER_TIMEOUT_S = 120.0
 """Seconds :meth:`Helper.reply` waits before it gives the helper up (the caller does the work)."""
 
 _FRAME = struct.Struct("<Q")
 _active = False   # a run is forking in this process (or this is a child): nested runs stay serial
+_requests = -1    # in a helper: its request pipe
 
 
 def cpus() -> int:
@@ -64,16 +61,14 @@ def cpus() -> int:
     -------
     int
     """
-    try:
+    with contextlib.suppress(AttributeError, OSError):   # not Linux
         return len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
+    return os.cpu_count() or 1  # pragma: no cover - not Linux
 
 
 def idle_cpu() -> bool:
-    """A CPU is free for a child: the 1-minute load (this process counts ~1) leaves at least half of
-    one idle, and right now no other process's task is running on it (``/proc/loadavg``'s runnable
-    count less this process's own running threads: the average lags a process that has just started).
+    """A CPU is free for a child: the 1-minute load (this process counts ~1) leaves half of one idle,
+    and no other process's task runs on it now (``/proc/loadavg``'s runnable count less this process's).
 
     Returns
     -------
@@ -127,8 +122,7 @@ def should_fork(n_jobs: int) -> bool:
 def split(weights: Sequence[float], head_start: float = 0.0, here: Sequence[int] = ()) -> tuple[list[int], list[int]]:
     """Indices of the jobs this process runs and of those the child runs, balanced by ``weights``.
 
-    The jobs ``here`` stay in this process; the others go longest first, each to the lighter
-    side (this side on a tie); the child starts ``head_start`` behind (its fork and set-up).
+    Longest first, each to the lighter side (this side on a tie); the child starts ``head_start`` behind.
 
     Parameters
     ----------
@@ -156,12 +150,10 @@ def split(weights: Sequence[float], head_start: float = 0.0, here: Sequence[int]
 
 def _die_with_parent(parent: int) -> None:
     """Ask Linux to SIGKILL this child when its parent dies; leave now if it already has."""
-    try:
+    with contextlib.suppress(OSError, AttributeError):   # not Linux
         import ctypes
 
         ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL), 0, 0, 0)   # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):  # pragma: no cover - not Linux
-        pass
     if os.getppid() != parent:  # pragma: no cover - the parent died before prctl
         os._exit(1)
 
@@ -170,10 +162,8 @@ def _as_child(parent: int) -> None:  # pragma: no cover - runs in the child
     """A forked child: default signals (the parent kills it), no wake-up pipe, dies with the parent."""
     signal.signal(signal.SIGINT, signal.SIG_DFL)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    try:
+    with contextlib.suppress(ValueError):
         signal.set_wakeup_fd(-1)
-    except ValueError:
-        pass
     _die_with_parent(parent)
 
 
@@ -183,8 +173,7 @@ def _child(jobs: Sequence[Callable[[], Any]], mine: list[int], w: int, parent: i
     code = 1
     try:
         _as_child(parent)
-        if setup is not None:
-            setup()
+        setup() if setup is not None else None
         with os.fdopen(w, "wb", buffering=0) as pipe:
             for i in mine:
                 try:
@@ -201,11 +190,9 @@ def _child(jobs: Sequence[Callable[[], Any]], mine: list[int], w: int, parent: i
 def _drain(r: int, chunks: list[bytes]) -> None:
     """Read the pipe as the child writes (a full pipe would stall it).  After an interrupt ``run``
     may close the pipe under this thread: EBADF, nothing left to read (and no traceback)."""
-    try:
+    with contextlib.suppress(OSError):
         while chunk := os.read(r, 1 << 20):
             chunks.append(chunk)
-    except OSError:
-        return
 
 
 def _frames(data: bytes) -> dict[int, Any]:
@@ -223,14 +210,10 @@ def _frames(data: bytes) -> dict[int, Any]:
 
 
 def _kill(pid: int) -> None:
-    try:
+    with contextlib.suppress(OSError):
         os.kill(pid, signal.SIGKILL)
-    except OSError:
-        pass
-    try:
+    with contextlib.suppress(OSError):   # already reaped
         os.waitpid(pid, 0)
-    except OSError:  # pragma: no cover - already reaped
-        pass
 
 
 def run(jobs: Sequence[Callable[[], Any]], weights: Sequence[float] | None = None, *,
@@ -327,8 +310,8 @@ class Helper:
     Forked early (e.g. before a long search, to import and prepare what follows it), it starts
     from a copy of this process as it is then; :meth:`call` sends ``(function, args)`` (pickled),
     :meth:`reply` returns the oldest call's outcome.  While it lives, :func:`run` stays serial
-    here and in it (no third process on two cores).  The child is set up as :func:`run`'s
-    (default signals, killed when this process dies, ``os._exit``); :meth:`close` kills it.
+    here and in it (no third process on two cores) unless this process only waits (:func:`lent`).
+    The child is set up as :func:`run`'s; :meth:`close` kills it.
     """
 
     def __init__(self, pid: int, send: int, receive: int) -> None:
@@ -344,10 +327,6 @@ class Helper:
             Run in the helper first (e.g. imports); an exception there is ignored.
         fork : bool, optional
             Override :func:`should_fork` (never from another thread or inside a run).
-
-        Returns
-        -------
-        Helper or None
         """
         global _active
         wanted = should_fork(2) if fork is None else fork
@@ -367,12 +346,11 @@ class Helper:
         os.close(r1), os.close(w2)
         if pid < 0:
             os.close(w1), os.close(r2)
-            return None
-        _active = True
-        return cls(pid, w1, r2)
+        _active = pid > 0
+        return cls(pid, w1, r2) if pid > 0 else None
 
     def call(self, fn: Callable[..., Any], *args: Any) -> None:
-        """Send one call; its outcome is a later :meth:`reply`.
+        """Send one call (its outcome is a later :meth:`reply`).
 
         Parameters
         ----------
@@ -381,11 +359,10 @@ class Helper:
         *args
             Its arguments.
         """
-        if self.pid > 0:
-            try:
-                _write_all(self._send, pickle.dumps((fn, args), protocol=pickle.HIGHEST_PROTOCOL))
-            except OSError:   # the helper is gone: its reply says so
-                self.close()
+        try:
+            _write_all(self._send, pickle.dumps((fn, args), protocol=pickle.HIGHEST_PROTOCOL)) if self.pid > 0 else None
+        except OSError:   # the helper is gone: its reply says so
+            self.close()
 
     def reply(self, timeout: float = HELPER_TIMEOUT_S) -> tuple[bool, Any]:
         """The outcome of the oldest call not yet replied to.
@@ -403,14 +380,14 @@ class Helper:
         if self.pid <= 0:
             return False, "the helper is closed"
         deadline, got = time.monotonic() + timeout, b""
-        while len(got) < _FRAME.size or len(got) < _FRAME.size + _FRAME.unpack_from(got)[0]:
-            left = deadline - time.monotonic()
-            chunk = os.read(self._receive, 1 << 20) if left > 0 and select.select([self._receive], [], [], left)[0] else b""
+        while len(got) < (need := _FRAME.size + (_FRAME.unpack_from(got)[0] if len(got) >= _FRAME.size else 0)):
+            left = deadline - time.monotonic()   # this frame's bytes only: the next reply stays in the pipe
+            chunk = os.read(self._receive, need - len(got)) if left > 0 and select.select([self._receive], [], [], left)[0] else b""
             if not chunk:
                 self.close()
                 return False, "the helper died or is overdue"
             got += chunk
-        return pickle.loads(got[_FRAME.size:])   # our own fork wrote it (one reply at a time: nothing follows)
+        return pickle.loads(got[_FRAME.size:])   # our own fork wrote it
 
     def close(self) -> None:
         """Kill the helper and wait for it (idempotent); :func:`run` may fork again."""
@@ -418,8 +395,32 @@ class Helper:
         if self.pid > 0:
             _kill(self.pid)
             os.close(self._send), os.close(self._receive)
-            self.pid = -1
-            _active = False
+            self.pid, _active = -1, False
+
+
+def caller_waiting() -> bool:
+    """In a :class:`Helper`: its caller has sent its next call, so it only waits (False elsewhere)."""
+    return _requests >= 0 and bool(select.select([_requests], [], [], 0)[0])
+
+
+@contextlib.contextmanager
+def lent() -> Iterator[None]:
+    """In a :class:`Helper` whose caller waits (:func:`caller_waiting`), :func:`run` may fork inside."""
+    global _active
+    lend = _active and caller_waiting()
+    _active = _active and not lend
+    try:
+        yield
+    finally:
+        _active = _active or lend
+
+
+def _read(fd: int, n: int) -> bytes:
+    """``n`` bytes from ``fd`` (fewer at its end), unbuffered: what is not read stays in the pipe."""
+    got = b""
+    while len(got) < n and (chunk := os.read(fd, n - len(got))):
+        got += chunk
+    return got
 
 
 def _write_all(fd: int, data: bytes) -> None:
@@ -431,19 +432,18 @@ def _write_all(fd: int, data: bytes) -> None:
 
 def _serve(r: int, w: int, parent: int, setup: Callable[[], None] | None) -> None:  # pragma: no cover - the helper
     """The helper's loop: read ``(fn, args)`` frames, run each, write ``(ok, value)`` frames; leave at EOF."""
-    global _active
-    _active = True
+    global _active, _requests
+    _active, _requests = True, r
     try:
         _as_child(parent)
         with contextlib.suppress(Exception):
             setup() if setup is not None else None
-        with os.fdopen(r, "rb") as pipe:
-            while head := pipe.read(_FRAME.size):
-                fn, args = pickle.loads(pipe.read(_FRAME.unpack(head)[0]))
-                try:
-                    data = pickle.dumps((True, fn(*args)), protocol=pickle.HIGHEST_PROTOCOL)
-                except Exception as exc:   # the caller does it itself, and raises it there
-                    data = pickle.dumps((False, f"{type(exc).__name__}: {exc}"), protocol=pickle.HIGHEST_PROTOCOL)
-                _write_all(w, data)
+        while len(head := _read(r, _FRAME.size)) == _FRAME.size:   # unbuffered: caller_waiting sees the pipe
+            fn, args = pickle.loads(_read(r, _FRAME.unpack(head)[0]))
+            try:
+                data = pickle.dumps((True, fn(*args)), protocol=pickle.HIGHEST_PROTOCOL)
+            except Exception as exc:   # the caller does it itself, and raises it there
+                data = pickle.dumps((False, f"{type(exc).__name__}: {exc}"), protocol=pickle.HIGHEST_PROTOCOL)
+            _write_all(w, data)
     finally:
         os._exit(0)

@@ -87,6 +87,56 @@ def test_calls_are_served_in_order_by_one_other_process(forking: None) -> None:
     h.close()                                          # idempotent
 
 
+def test_several_calls_in_flight_reply_in_order_whatever_their_sizes(forking: None) -> None:
+    """Replies written back to back (one read may hold more than one): each reply is its own."""
+    h = forked.Helper.start()
+    assert h is not None
+    try:
+        sizes = [10, 0, 200_000, 3, 70_000, 1]
+        for n in sizes:
+            h.call(bytes, n)
+        time.sleep(0.2)                                # all of them written before the first is read
+        assert [h.reply() for _ in sizes] == [(True, bytes(n)) for n in sizes]
+    finally:
+        h.close()
+
+
+def _waiting_then(seconds: float) -> bool:
+    deadline = time.monotonic() + seconds
+    while not forked.caller_waiting() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    return forked.caller_waiting()
+
+
+def test_the_helper_sees_when_its_caller_waits_and_may_then_fork(forking: None) -> None:
+    assert forked.caller_waiting() is False            # not a helper
+    h = forked.Helper.start()
+    assert h is not None
+    try:
+        h.call(_waiting_then, 0.3)
+        assert h.reply() == (True, False)              # nothing sent after it: the caller is busy
+        h.call(_waiting_then, 30)
+        h.call(os.getpid)                              # the caller moves on: it waits now
+        assert h.reply() == (True, True) and h.reply() == (True, h.pid)
+        h.call(_forks_when_lent)
+        h.call(os.getpid)
+        ok, (inside, lent) = h.reply()
+        assert ok and set(inside) == {h.pid} and len(set(lent)) == 2
+        assert h.reply() == (True, h.pid)
+    finally:
+        h.close()
+
+
+def _forks_when_lent() -> tuple[list[int], list[int]]:
+    """Serial inside the helper; lent (its caller has sent the next call), run forks once."""
+    inside = forked.run([os.getpid] * 4, fork=True)
+    _waiting_then(30)
+    with forked.lent():
+        lent = forked.run([os.getpid] * 4, fork=True)
+    assert forked.run([os.getpid] * 2, fork=True) == [os.getpid()] * 2     # serial again after it
+    return inside, lent
+
+
 def test_a_call_that_raises_is_reported_and_the_helper_goes_on(forking: None) -> None:
     h = forked.Helper.start()
     assert h is not None

@@ -25,7 +25,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-__all__ = ["PROVISIONAL", "Ahead", "prepare", "reports", "setup", "simulations", "with_simulations"]
+__all__ = ["PROVISIONAL", "Ahead", "prepare", "reports", "setup", "simulations", "waiting", "with_simulations"]
 
 PROVISIONAL = "provisional-result.json"
 """Name of the provisional result.json, in the scratch folder the CLI gives (removed once read)."""
@@ -100,6 +100,11 @@ def prepare(problem: Any, result: Any, extras: dict[str, Any], simulate: bool, s
         finally:
             os.unlink(path)
     return sims
+
+
+def waiting() -> None:
+    """Nothing: the call the CLI's process sends when it only waits for the helper (its arrival is
+    the news, :func:`synth.forked.caller_waiting`)."""
 
 
 def simulations(problem: Any, result: Any) -> list[dict[str, Any]]:
@@ -207,9 +212,14 @@ class Ahead:
         self.pending += 1
 
     def _replies(self) -> list[tuple[bool, Any]]:
-        out = [self.helper.reply() for _ in range(self.pending)]
+        """The pending replies; first the helper is told that this process now only waits
+        (:func:`waiting`: it may then fork to draw, :func:`synth.forked.caller_waiting`)."""
+        if not self.pending:
+            return []
+        self.helper.call(waiting)
+        out = [self.helper.reply() for _ in range(self.pending + 1)]
         self.pending = 0
-        return out
+        return out[:-1]
 
     def simulations(self) -> list[Any] | None:
         """The simulations of :meth:`prepare`, or None when the helper did not deliver them.
@@ -219,7 +229,7 @@ class Ahead:
         list of dict or None
         """
         got = self._replies()
-        return got[-1][1] if got and got[-1][0] else None
+        return got[0][1] if got and got[0][0] else None
 
     def write_reports(self, result_path: Path) -> bool:
         """The helper writes the three reports of ``result_path`` (:func:`reports`), then is closed.

@@ -157,13 +157,20 @@ def draw(jobs: list[Job]) -> list[Outcome]:
     -------
     list of Outcome
         ``(True, figure)`` or ``(False, "ExceptionName: message")`` for each job, in order; after
-        :func:`remember`, a figure kept from a job of the same key is not drawn again.
+        :func:`remember`, a figure kept from a job of the same key is not drawn again, and the
+        others are drawn here one at a time until the helper's caller only waits
+        (:func:`synth.forked.caller_waiting`), the rest then shared with a forked child.
     """
     keys = [_key(j) for j in jobs]
     kept = {i: (True, _DRAWN[k]) for i, k in enumerate(keys) if _DRAWN is not None and k in _DRAWN}
-    todo = [i for i in range(len(jobs)) if i not in kept]
-    outs = forked.run([lambda j=jobs[i]: _one(j) for i in todo], _weights([jobs[i][0] for i in todo]),
-                      setup=_fresh_fonts, head_start=HEAD_START, fork=_usable(len(todo)))
+    todo, outs = [i for i in range(len(jobs)) if i not in kept], []
+    if _DRAWN is not None:   # a solve's helper: one at a time, until its caller only waits
+        while len(outs) < len(todo) and not forked.caller_waiting():
+            outs.append(_one(jobs[todo[len(outs)]]))
+    rest = todo[len(outs):]
+    with forked.lent():   # the caller only waits: its core draws part of the rest
+        outs += forked.run([lambda j=jobs[i]: _one(j) for i in rest], _weights([jobs[i][0] for i in rest]),
+                           setup=_fresh_fonts, head_start=HEAD_START, fork=_usable(len(rest)))
     for i, out in zip(todo, outs):
         kept[i] = out
         if _DRAWN is not None and keys[i] is not None and out[0]:

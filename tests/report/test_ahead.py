@@ -1,10 +1,11 @@
 """synth.report.ahead: ``solve`` with its helper process gives the serial run's outputs, byte for byte.
 
 The helper (forked before the search) simulates and draws the report ahead while the CLI's
-process runs the re-solves.  Three ``solve problems/davinci_psm.yaml`` subprocesses: forking
-switched off (the serial reference), forking forced (the helper runs: it says so in a marker
-file), and forced with a helper that dies as soon as it is asked to prepare (the CLI's process
-then does everything itself).  result.json, report.json, report.md and its figures and
+process runs the re-solves.  ``solve problems/davinci_psm.yaml`` subprocesses: forking switched
+off (the serial reference), forking forced (the helper runs: it says so in a marker file), and
+forced with a helper that dies as soon as it is asked to prepare (the CLI's process then does
+everything itself); and ``--no-sensitivity`` serial and forced (the CLI's process only waits:
+the helper shares the figures with a forked child of its own).  result.json, report.json, report.md and its figures and
 report.html must be equal up to what is not a value (timings, the run's own command line and
 time).  Then the interrupt contract with a helper that is writing the reports: exit 130 within
 2 s, the previous set kept byte for byte, no helper left, no scratch folder left.
@@ -60,8 +61,8 @@ STAMP = re.compile(rb"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\+00:00")
 RUNTIME = re.compile(rb"(runtime \(s\)(?:</td><td>| \| ))[0-9.e+-]+")
 
 
-def _solve(mode: str, out: Path, marker: Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-c", WRAP, mode, str(marker), "solve", str(PSM), "--out", str(out)],
+def _solve(mode: str, out: Path, marker: Path, *extra: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-c", WRAP, mode, str(marker), "solve", str(PSM), "--out", str(out), *extra],
                           cwd=REPO, capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(REPO)},
                           timeout=600)
 
@@ -83,26 +84,31 @@ def _text(path: Path, out: Path) -> bytes:
 def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, Path]]:
     base = tmp_path_factory.mktemp("ahead")
     got = {}
-    for mode in ("serial", "forced", "dies"):
-        out, marker = base / mode, base / f"{mode}.marker"
-        proc = _solve(mode, out, marker)
+    for mode, extra in (("serial", ()), ("forced", ()), ("dies", ()), ("serial", ("--no-sensitivity",)),
+                        ("forced", ("--no-sensitivity",))):
+        name = mode + "".join(extra)
+        out, marker = base / name, base / f"{name}.marker"
+        proc = _solve(mode, out, marker, *extra)
         assert proc.returncode == 0, proc.stderr[-3000:]
-        got[mode] = out, marker
+        got[name] = out, marker
     return got
 
 
-@pytest.mark.parametrize("mode", ["forced", "dies"])
-def test_the_helper_gives_the_serial_outputs(runs: dict[str, tuple[Path, Path]], mode: str) -> None:
-    (ref, ref_marker), (out, marker) = runs["serial"], runs[mode]
+@pytest.mark.parametrize("mode, ref, n_figures", [("forced", "serial", 6), ("dies", "serial", 6),
+                                                   ("forced--no-sensitivity", "serial--no-sensitivity", 5)])
+def test_the_helper_gives_the_serial_outputs(runs: dict[str, tuple[Path, Path]], mode: str, ref: str,
+                                             n_figures: int) -> None:
+    (ref, ref_marker), (out, marker) = runs[ref], runs[mode]
     assert not ref_marker.exists()                                   # serial: no helper
     assert marker.read_text().startswith("helper ")                  # the helper ran
     a, b = (json.loads((d / "result.json").read_text()) for d in (ref, out))
     assert _strip(a) == _strip(b)
-    assert a["joints"][0]["verification"]["simulation"]["position_rms_m"] > 0     # simulated, analysed
-    assert len(a["joints"][0]["robustness_curve"]) == 6 and a["joints"][0]["sensitivity"]
+    assert a["joints"][0]["verification"]["simulation"]["position_rms_m"] > 0     # simulated
+    analysed = n_figures == 6
+    assert (len(a["joints"][0]["robustness_curve"] or []) == 6) is analysed and bool(a["joints"][0]["sensitivity"]) is analysed
     assert _strip(json.loads((ref / "report.json").read_text())) == _strip(json.loads((out / "report.json").read_text()))
     figs = sorted(p.name for p in (ref / "report_figures").iterdir())
-    assert len(figs) == 6 and figs == sorted(p.name for p in (out / "report_figures").iterdir())
+    assert len(figs) == n_figures and figs == sorted(p.name for p in (out / "report_figures").iterdir())
     for name in figs:
         assert (ref / "report_figures" / name).read_bytes() == (out / "report_figures" / name).read_bytes(), name
     for name in ("report.md", "report.html"):
