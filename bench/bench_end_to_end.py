@@ -17,7 +17,7 @@ after one untimed warm-up run (numba's on-disk cache and matplotlib's font cache
   ``REPEAT`` times in the same run, medians and their ratio (on a machine whose other core is
   busy the ratio tends to 1: there is no idle core to gain); and the CPU time on either side of
   the first fork, which estimates what two idle cores would take even on a loaded machine;
-* one ``--no-sensitivity`` run split into phases, timed inside the subprocess by wrapping the
+* one serial ``--no-sensitivity`` run split into phases, timed inside the subprocess by wrapping the
   functions the CLI calls (start-up and the first imports; load; the search and certificate; the
   simulation, numba's start-up included; report content, figures and the three writes; the tables).
 
@@ -86,6 +86,7 @@ sys.exit(code)
 PROBE = r"""
 import sys, time, json
 T0, C0 = time.perf_counter(), time.process_time()
+import synth.forked; synth.forked.PARALLEL = False   # serial: every phase in this process (no helper)
 laps = {}
 class lap:
     def __init__(self, label): self.label = label
@@ -190,7 +191,7 @@ def run() -> None:
         _two_cores(py, out)
         phases = _phases(Path(tmp) / "phases")
     wall, cpu = phases.pop("in the process")
-    print(f"phases of one `solve --no-sensitivity` run, timed inside the process (wall and CPU s; {wall:.3f} s, "
+    print(f"phases of one serial (forking off) `solve --no-sensitivity` run, timed inside the process (wall and CPU s; {wall:.3f} s, "
           f"{cpu:.3f} s CPU from the first import of synth.cli to the exit, interpreter start-up not included; "
           "on a loaded machine the CPU figures are the steadier):")
     for k, (w, c) in phases.items():

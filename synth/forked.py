@@ -50,8 +50,7 @@ HELPER_TIMEOUT_S = 120.0
 """Seconds :meth:`Helper.reply` waits before it gives the helper up (the caller does the work)."""
 
 _FRAME = struct.Struct("<Q")
-_active = False   # a run is forking in this process (or this is a child): nested runs stay serial
-_requests = -1    # in a helper: its request pipe
+_active, _requests = False, -1   # a run forks here (or this is a child): nested runs stay serial; a helper's requests
 
 
 def cpus() -> int:
@@ -160,6 +159,8 @@ def _die_with_parent(parent: int) -> None:
 
 def _as_child(parent: int) -> None:  # pragma: no cover - runs in the child
     """A forked child: default signals (the parent kills it), no wake-up pipe, dies with the parent."""
+    global _requests
+    _requests = -1   # not a helper (unless it is one: set after this)
     signal.signal(signal.SIGINT, signal.SIG_DFL)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     with contextlib.suppress(ValueError):
@@ -423,8 +424,7 @@ def _read(fd: int, n: int) -> bytes:
     return got
 
 
-def _write_all(fd: int, data: bytes) -> None:
-    """Write one frame (its length, then ``data``) in full."""
+def _write_all(fd: int, data: bytes) -> None:  # one frame (its length, then ``data``) in full
     view = memoryview(_FRAME.pack(len(data)) + data)
     while view:
         view = view[os.write(fd, view):]
@@ -433,9 +433,9 @@ def _write_all(fd: int, data: bytes) -> None:
 def _serve(r: int, w: int, parent: int, setup: Callable[[], None] | None) -> None:  # pragma: no cover - the helper
     """The helper's loop: read ``(fn, args)`` frames, run each, write ``(ok, value)`` frames; leave at EOF."""
     global _active, _requests
-    _active, _requests = True, r
     try:
         _as_child(parent)
+        _active, _requests = True, r
         with contextlib.suppress(Exception):
             setup() if setup is not None else None
         while len(head := _read(r, _FRAME.size)) == _FRAME.size:   # unbuffered: caller_waiting sees the pipe

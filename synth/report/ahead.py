@@ -3,8 +3,9 @@
 ``solve`` with its sensitivity re-solves (the default) runs, after the search, three kinds of
 work: the re-solves (which must run where the search ran: they start from its compiled problems
 and remembered points), the time-domain verification, and the report (its figures are most of
-it).  The CLI forks a helper right after loading the problem; while this process searches, the
-helper imports the simulator, matplotlib and the report modules (:func:`setup`).  After the
+it).  The CLI forks a helper right after loading the problem (whenever it will simulate or
+report); while this process searches, the helper imports the simulator, matplotlib and the
+report modules (:func:`setup`).  After the
 search, :func:`prepare` there simulates each verified design and draws the report figures that
 do not depend on the re-solves (Bode, transparency error, margins, the experiments), from a
 provisional result.json holding everything but the re-solves; the figures are kept by their
@@ -13,6 +14,8 @@ Then :func:`reports` there writes the three reports of the final result.json: it
 built afresh, and each figure whose inputs equal the provisional one's is the kept PNG, the
 others (the price-of-robustness curve) are drawn then.  The same inputs draw the same bytes, so
 the reports are those of a serial run; whatever the helper does not deliver, the CLI does itself.
+Once this process only waits (its re-solves done, or none: ``--no-sensitivity``), it says so
+(:func:`waiting`) and the helper shares the figures still to draw with a forked child.
 """
 
 from __future__ import annotations
@@ -31,30 +34,33 @@ PROVISIONAL = "provisional-result.json"
 """Name of the provisional result.json, in the scratch folder the CLI gives (removed once read)."""
 
 
-def setup(problem: Any = None) -> None:
-    """The helper's start, while the CLI's process searches: import the simulator, matplotlib's Agg
-    canvas and the report modules, load the compiled simulation kernel (a short run of each joint
-    at its starting gains, whose result is dropped), keep figures from now on, and move what is
-    loaded out of the garbage collector's way (:func:`gc.freeze`).
+def setup(problem: Any = None, reports: bool = True) -> None:
+    """The helper's start, while the CLI's process searches: import the simulator and (``reports``)
+    matplotlib's Agg canvas and the report modules, load the compiled simulation kernel (a short
+    run of the first joint at its starting gains, whose result is dropped), keep figures from now
+    on, and move what is loaded out of the garbage collector's way (:func:`gc.freeze`).
 
     Parameters
     ----------
     problem : Problem, optional
-        The problem being solved (its joints' short runs).
+        The problem being solved (its first joint's short run).
+    reports : bool
+        The helper will draw and write the reports.
     """
     import gc
 
-    import matplotlib.backends.backend_agg  # noqa: F401
-    import matplotlib.figure  # noqa: F401
+    if reports:
+        import matplotlib.backends.backend_agg  # noqa: F401
+        import matplotlib.figure  # noqa: F401
 
-    import synth.report.content  # noqa: F401
-    import synth.report.document  # noqa: F401
-    import synth.report.html  # noqa: F401
-    import synth.report.markdown  # noqa: F401
-    from synth.report import canvas, parallel
+        import synth.report.content  # noqa: F401
+        import synth.report.document  # noqa: F401
+        import synth.report.html  # noqa: F401
+        import synth.report.markdown  # noqa: F401
+        from synth.report import canvas, parallel
 
-    canvas._mathtext_parser()
-    parallel.remember()
+        canvas._mathtext_parser()
+        parallel.remember()
     try:
         from synth.model.twoport import joint_gains
         from synth.sim.inputs import resolve_scenario
@@ -195,7 +201,7 @@ class Ahead:
         """
         from synth.forked import Helper
 
-        helper = Helper.start(functools.partial(setup, problem))
+        helper = Helper.start(functools.partial(setup, problem, reports))
         return None if helper is None else cls(helper, simulate, reports)
 
     def prepare(self, problem: Any, result: Any, extras: dict[str, Any]) -> None:
