@@ -46,8 +46,8 @@ GRACE_S = 2.0
 """Seconds the child is given beyond the expected time of its share once this process is done."""
 GRACE_FACTOR = 4.0
 """The expected time of the child's share, from this process's own pace, times this factor."""
-HELPER_TIMEOUT_S = 120.0
-"""Seconds :meth:`Helper.reply` waits before it gives the helper up (the caller does the work)."""
+HELPER_TIMEOUT_S = 600.0
+"""Seconds :meth:`Helper.reply` waits before it gives the helper up (the caller does the work; long runs are legitimate)."""
 
 _FRAME = struct.Struct("<Q")
 _active, _requests = False, -1   # a run forks here (or this is a child): nested runs stay serial; a helper's requests
