@@ -13,8 +13,8 @@ complete or absent:
 * ``simulate``: a 6·10⁶-step run is interrupted inside its compiled loop (which runs in chunks so
   that Python sees the signal); the previous run's traces and figures stay byte for byte, and
   no temporary folder is left.
-* ``sweep --workers 1`` and ``--workers 2`` (method optimize: each point is a solve of many
-  seconds, so a driver that waited for the points in flight would take far longer than 2 s):
+* ``sweep --workers 1`` and ``--workers 2`` (method optimize on a heavier davinci_psm: each point
+  is a solve of 1–2 s, so a driver that waited for the points in flight would take far longer than 2 s):
   the finished points are saved in a readable table, no part or temporary file is left, and no
   worker goes on solving.
 
@@ -184,8 +184,16 @@ def test_simulate_stops_within_2_s_inside_the_kernel_and_keeps_the_previous_file
 
 
 def _sweep_file(d: Path) -> Path:
+    """30 points of davinci_psm with 8 environments and 300 band points: ~1-2 s a point (the
+    shipped problem's points take 0.2 s now: a sweep of them could end before the signal)."""
+    raw = yaml.safe_load(PSM.read_text(encoding="utf-8"))
+    raw["environments"] = [{"name": f"tissue {i}", "stiffness": 50.0 * 1.5 ** i, "damping": 0.5 + 0.2 * i}
+                           for i in range(8)]
+    raw["objective"]["points"] = 300
+    base = d / "heavy.yaml"
+    base.write_text(yaml.safe_dump(raw, sort_keys=False), encoding="utf-8")
     path = d / "sw.yaml"
-    path.write_text(yaml.safe_dump({"name": "sw", "base": str(PSM), "method": "optimize", "simulate": False,
+    path.write_text(yaml.safe_dump({"name": "sw", "base": str(base), "method": "optimize", "simulate": False,
                                     "grid": {"robot.master.damping": [0.5, 1.0, 2.0, 4.0, 8.0, 16.0],
                                              "robot.slave.damping": [0.6, 1.2, 2.4, 4.8, 9.6]}}, sort_keys=False),
                     encoding="utf-8")
