@@ -50,6 +50,36 @@ PROBLEMS = REPO / "problems"
 FOUR_GAIN = REPO / "bench" / "four_gain_continuous.yaml"
 """The speed issue's continuous 4-gain problem (the benchmarks' file)."""
 
+
+def heavy_psm(d: Path, environments: int, points: int, free: list[str] | None = None) -> Path:
+    """``d/davinci_psm.yaml``: the shipped davinci_psm with ``environments`` tissues (stiffness
+    50·1.5^i N/m, damping 0.5 + 0.2·i N·s/m) and ``points`` band points, optionally other free
+    gains (bounds for the feed-forward gains included): a solve that lasts long enough to be
+    interrupted (the shipped one ends about 1.7 s after its header now).
+
+    Parameters
+    ----------
+    d : Path
+        Folder to write into.
+    environments, points : int
+    free : list of str, optional
+        ``controller.free`` (default the shipped one).
+
+    Returns
+    -------
+    Path
+    """
+    raw = yaml.safe_load((PROBLEMS / "davinci_psm.yaml").read_text(encoding="utf-8"))
+    raw["environments"] = [{"name": f"tissue {i}", "stiffness": 50.0 * 1.5 ** i, "damping": 0.5 + 0.2 * i}
+                           for i in range(environments)]
+    raw["objective"]["points"] = points
+    if free is not None:
+        raw["controller"]["free"] = free
+        raw["controller"]["bounds"].update({"b_s_ff": [0.0, 1.2], "m_m_ff": [0.0, 0.2], "b_m_ff": [0.0, 1.0]})
+    path = d / "davinci_psm.yaml"
+    path.write_text(yaml.safe_dump(raw, sort_keys=False), encoding="utf-8")
+    return path
+
 FIRST = """name: first
 robot:
   master: {mass: 0.3, damping: 2.0}

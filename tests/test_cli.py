@@ -24,7 +24,7 @@ from synth.cli import main
 from synth.model.twoport import Gains, Plant
 from synth.spec.load import load_problem
 
-from helpers import FIRST, REPO, assert_passive, cli
+from helpers import FIRST, REPO, assert_passive, cli, heavy_psm
 from oracle import char_poly
 
 
@@ -359,15 +359,18 @@ def _first_line(p: subprocess.Popen[str], timeout: float) -> str:
     return got[0]
 
 
-@pytest.mark.parametrize("sig, after_s", [(signal.SIGINT, 0.5), (signal.SIGTERM, 1.5)])   # the solve lasts ~3 s after its header
+@pytest.mark.parametrize("sig, after_s", [(signal.SIGINT, 0.5), (signal.SIGTERM, 1.5)])
 def test_interrupted_solve_exits_130_and_keeps_the_previous_set(tmp_path: Path, sig: int, after_s: float) -> None:
-    # k = 800: the shipped k = 1000 is not certified at the default box's least-damped corner (3c at 500 Hz)
-    done = cli("solve", str(PSM), "--method", "paper-rules", "--no-simulate", "--set", "controller.gains.k=800",
+    # davinci_psm with 8 environments and 300 band points: its solve lasts ~10 s after its header
+    # (the shipped one ~1.7 s: too close to 1.5 s); k = 800 is certified by the paper rules' run
+    (tmp_path / "in").mkdir()
+    psm = heavy_psm(tmp_path / "in", 8, 300)
+    done = cli("solve", str(psm), "--method", "paper-rules", "--no-simulate", "--set", "controller.gains.k=800",
                 "--out", str(tmp_path))
     assert done.returncode == 0, done.stderr
     (tmp_path / "trace.npz").write_bytes(b"simulation trace")
     before = _snapshot(tmp_path)
-    p = subprocess.Popen([sys.executable, "cli.py", "solve", str(PSM), "--out", str(tmp_path)], cwd=REPO,
+    p = subprocess.Popen([sys.executable, "cli.py", "solve", str(psm), "--out", str(tmp_path)], cwd=REPO,
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          env={**os.environ, "PYTHONUNBUFFERED": "1"})
     # the header is printed once the problem is loaded and the handlers are in place; the search follows

@@ -34,7 +34,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
-from helpers import REPO as ROOT
+from helpers import REPO as ROOT, heavy_psm
 
 
 PAPER = ROOT / "problems" / "paper_example.yaml"
@@ -99,15 +99,7 @@ def _session(sid: int) -> list[int]:
 
 def _large_solve(d: Path) -> Path:
     """davinci_psm with 16 environments, 1000 band points and six free gains (a search of ~30 s)."""
-    raw = yaml.safe_load(PSM.read_text(encoding="utf-8"))
-    raw["controller"]["free"] = ["k", "w0", "m_s_ff", "b_s_ff", "m_m_ff", "b_m_ff"]
-    raw["controller"]["bounds"].update({"b_s_ff": [0.0, 1.2], "m_m_ff": [0.0, 0.2], "b_m_ff": [0.0, 1.0]})
-    raw["environments"] = [{"name": f"tissue {i}", "stiffness": 50.0 * 1.3 ** i, "damping": 0.5 + 0.1 * i}
-                           for i in range(16)]
-    raw["objective"]["points"] = 1000
-    path = d / "large.yaml"
-    path.write_text(yaml.safe_dump(raw, sort_keys=False), encoding="utf-8")
-    return path
+    return heavy_psm(d, 16, 1000, ["k", "w0", "m_s_ff", "b_s_ff", "m_m_ff", "b_m_ff"])
 
 
 @pytest.mark.parametrize(("sig", "after_s"), [(signal.SIGINT, 1.0), (signal.SIGTERM, 1.0), (signal.SIGINT, 3.0)])
@@ -186,12 +178,7 @@ def test_simulate_stops_within_2_s_inside_the_kernel_and_keeps_the_previous_file
 def _sweep_file(d: Path) -> Path:
     """30 points of davinci_psm with 8 environments and 300 band points: ~1-2 s a point (the
     shipped problem's points take 0.2 s now: a sweep of them could end before the signal)."""
-    raw = yaml.safe_load(PSM.read_text(encoding="utf-8"))
-    raw["environments"] = [{"name": f"tissue {i}", "stiffness": 50.0 * 1.5 ** i, "damping": 0.5 + 0.2 * i}
-                           for i in range(8)]
-    raw["objective"]["points"] = 300
-    base = d / "heavy.yaml"
-    base.write_text(yaml.safe_dump(raw, sort_keys=False), encoding="utf-8")
+    base = heavy_psm(d, 8, 300)
     path = d / "sw.yaml"
     path.write_text(yaml.safe_dump({"name": "sw", "base": str(base), "method": "optimize", "simulate": False,
                                     "grid": {"robot.master.damping": [0.5, 1.0, 2.0, 4.0, 8.0, 16.0],
