@@ -34,10 +34,13 @@ damped environment's resonance crosses the discrete band points — so the searc
    and margin hold).  If no NLP solution is certified, the best certified screen point is
    returned as ``OPTIMAL_INACCURATE``.
 
-With a warm ``start`` (a sweep's neighbouring design) it and the best coarse-screen point go
-through the refinement and exchange of steps 2–3; the answer is kept when certified and no
-worse than that screen's best, else the full search runs (the refinement is what makes warm
-rows equal cold ones: a neighbour's design exchanged directly landed 0.09 % above).
+With a ``start`` (a sweep's neighbouring design) the full search runs as above, and the start
+is one more candidate after it (:func:`~synth.optimize.warm.beat_with`): refined and exchanged
+only when its design already scores below the cold answer, and kept only when certified and
+better.  A sweep row is therefore never worse than a cold solve of its point; started from the
+neighbour alone (the earlier warm path, vetted by a coarse screen) one row of
+problems/sweep_damping.yaml was 3.8 % worse.  (The quick warm path of the sensitivity re-solves,
+``warm_first=``, is a local answer near ``start`` by design.)
 
 The required margin ``μ`` (``constraints.margin``) is enforced on the sample and checked on a
 refined dense grid; the checker certifies ``μ = 0``.  Compiled problems are kept in ``cache``
@@ -66,7 +69,7 @@ from synth.optimize.data import EXTRA_SLOTS, DesignData, constraint_grid, design
 from synth.optimize.dense import dense_violations, explain_infeasible
 from synth.optimize.rounds import BEST_RTOL, compiled_nlp, exchange, multistart
 from synth.optimize.starts import lazy_starts
-from synth.optimize.warm import warm_full
+from synth.optimize.warm import beat_with
 from synth.optimize.status import Status
 from synth.spec.problem import GAIN_NAMES, Controller, Joint
 
@@ -139,10 +142,9 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None, start: Gai
     cache : dict, optional
         Compiled CasADi problems, keyed by structure; a module-level cache by default.
     start : Gains, optional
-        A warm start (e.g. the design of a neighbouring sweep point): IPOPT from it and from
-        the best coarse-screen point, refined and exchanged with the checker as in the full
-        search; accepted when certified and no worse than that screen predicts
-        (``info["warm_start"] = True``), else the full search runs.
+        A neighbouring sweep point's design: after the full search, one more candidate, kept
+        when certified and better (``info["warm_start"] = True``; ``info["neighbour"]`` says
+        what it did).
     timings : dict, optional
         Filled with the seconds of each phase (``build``, ``screen``, ``nlp``, ``exchange``,
         ``report``, ``total``; ``warm`` for a warm start), the same numbers as
@@ -169,12 +171,14 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None, start: Gai
 
     timings["build"] = 0.0
 
-    if start is not None:   # warm start: one solve + exchange, checked against a coarse screen
+    if start is not None and warm_first is None:   # a sweep's neighbour: the cold search, then its design
+        return _cold_then_neighbour(joint, cache, data, box, start, timings, t0)
+    if start is not None:   # the quick warm path (sensitivity re-solves): one local solve + exchange
         t = time.perf_counter()
         sub = active_corners(joint, data, box, [start])
         for d in _nlp_data(data, sub):
             nlp = _compiled(joint, cache, d, timings)
-            warm = (warm_first or warm_full)(joint, d, nlp, box, ctrl, start, omega, nlp.n_omega, info)
+            warm = warm_first(joint, d, nlp, box, ctrl, start, omega, nlp.n_omega, info)
             if warm is not None and (d is data or covers(joint, box, sub, warm[0])):   # type: ignore[arg-type]
                 timings["warm"] = time.perf_counter() - t
                 _corners_info(info, d, data, sub)
@@ -210,6 +214,28 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None, start: Gai
         return Outcome(None, status, math.nan, info)
     g, j, v, source = found
     return _finish(joint, d, box, ctrl, g, j, v, source, omega, info, timings, t0, nlp)
+
+
+def _cold_then_neighbour(joint: Joint, cache: dict[Any, Any], data: DesignData, box: list[Plant], start: Gains,
+                         timings: dict[str, float], t0: float) -> Outcome:
+    """The cold search's answer, or the neighbour's design refined (:func:`~synth.optimize.warm.beat_with`)
+    when that is certified and better (``info["warm_start"] = True``)."""
+    cold = optimize_joint(joint, cache, timings=timings)
+    t = time.perf_counter()
+    idx = cold.info.get("active_corners")
+    sub = None if idx is None else np.array(idx, dtype=np.intp)
+    d = data if sub is None else with_corners(data, sub)
+    nlp = compile_joint(joint, cache, d)
+    omega = constraint_grid(data)
+    info = dict(cold.info)
+    reached = cold.objective if cold.gains is not None else math.inf
+    better = beat_with(joint, d, nlp, box, joint.controller, start, omega, nlp.n_omega, reached, info)
+    timings["warm"] = time.perf_counter() - t
+    if better is None or not (sub is None or covers(joint, box, sub, better[0])):
+        return dataclasses.replace(cold, info={**info, "timings_s": {**timings, "total": time.perf_counter() - t0}})
+    g, j, v = better
+    info["warm_start"] = True
+    return _finish(joint, d, box, joint.controller, g, j, v, "nlp", omega, info, timings, t0, nlp)
 
 
 def _nlp_data(data: DesignData, sub: NDArray[np.intp] | None) -> list[DesignData]:

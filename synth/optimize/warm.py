@@ -32,11 +32,15 @@ if TYPE_CHECKING:
     from synth.optimize.nlp import NlpProblem
     from synth.optimize.nlp_result import NlpResult
 
-__all__ = ["WARM_SCREEN", "known_sample", "warm_full", "warm_quick"]
+__all__ = ["NEIGHBOUR_WIN", "WARM_SCREEN", "beat_with", "known_sample", "warm_full", "warm_quick"]
 
 WARM_SCREEN = 5.0e5
 """Work budget of the coarse screen that vets a warm start (see :data:`synth.optimize.screen.WORK`)."""
 
+
+NEIGHBOUR_WIN = 1e-3
+"""A neighbour's first solve is refined only when it lands this much (relative) below the cold
+answer (on problems/sweep_damping.yaml the refined neighbours that landed closer never beat it)."""
 
 
 def warm_quick(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant], ctrl: Controller, start: Gains,
@@ -193,6 +197,72 @@ def warm_full(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant],
                    "iterations": iterations, "shared_rounds": shared_rounds,
                    "objectives": [jsonable(x[0]) for x in scored]}
     return g, j, v
+
+
+def beat_with(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant], ctrl: Controller, start: Gains,
+              omega: NDArray[np.float64], size: int, reached: float,
+              info: dict[str, Any]) -> tuple[Gains, float, Verdict] | None:
+    """A sweep's neighbouring design as one more candidate after the cold search: a local IPOPT
+    solve from ``start`` (restarted from its own IPOPT point when this process solved it),
+    refined and exchanged with the checker only when it lands below ``reached`` (the cold
+    answer's objective), and returned only when certified and better.
+
+    A sweep row is the cold search's answer unless its neighbour's design beats it, so a row is
+    never worse than a cold solve of the same point.  Started from the neighbour alone (the warm
+    path of :func:`warm_full`, vetted by a coarse screen), the point (2.0, 0.6) N·s/m of
+    problems/sweep_damping.yaml kept m_s_ff = 0.024 kg at J = 2.1899 where the cold search reaches
+    J = 2.1099 with m_s_ff = 0: a screen value bounds its basin from above, it does not predict
+    it, so no cheap screen tells the two apart.
+
+    Parameters
+    ----------
+    joint : Joint
+    data : DesignData
+        The problem the cold answer was solved on (whole box or its active corners).
+    nlp : NlpProblem
+        Its compiled problem.
+    box : list of Plant
+        The corners of the robot box.
+    ctrl : Controller
+    start : Gains
+        The neighbouring design.
+    omega : ndarray of float
+        The initial constraint sample, rad/s.
+    size : int
+        Constraint slots of ``nlp``.
+    reached : float
+        The cold answer's objective (``inf`` when it found none).
+    info : dict
+        Filled with ``neighbour``: its first solve's status, iterations and, when refined, objective.
+
+    Returns
+    -------
+    tuple of (Gains, float, Verdict) or None
+    """
+    j_start = objective(joint, start, box)
+    info["neighbour"] = {"objective_at_start": jsonable(j_start)}
+    if not j_start < reached:     # the neighbour's design does not already beat the cold answer here
+        return None
+    known = nlp.recall(vector_of(start))
+    w = known_sample(nlp, data, known, omega, size)
+    local = known is not None
+    pre = nlp.solve(data, free_values(data, vector_of(start)), padded(w, size), warm=known, local=local)
+    note: dict[str, Any] = info["neighbour"]
+    note.update(status=pre.return_status, iterations=pre.iterations)
+    # on the initial sample a solve dips a little below its refined answer: refine only a clear win
+    if not pre.status.has_solution or not objective(joint, gains_of(pre.gains), box) < reached * (1 - NEIGHBOUR_WIN):
+        return None
+    mine = candidate(data, (-1,) * len(data.free), vector_of(start), math.nan, True, "warm")
+    solved, _, shared_rounds, w = multistart(data, nlp, [mine], w, size, first=[pre], local=local)
+    r = solved[0]
+    if not r.status.has_solution:
+        return None
+    g, rounds, v, _ = exchange(data, nlp, box, ctrl, gains_of(r.gains), w, size, r, local=local)
+    if g is None or v is None:
+        return None
+    j = objective(joint, g, box)
+    note.update(objective=jsonable(j), shared_rounds=shared_rounds, exchange_rounds=rounds)
+    return (g, j, v) if j < reached * (1 - BEST_RTOL) else None
 
 
 def known_sample(nlp: NlpProblem, data: DesignData, known: NlpResult | None, omega: NDArray[np.float64],

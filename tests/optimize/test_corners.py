@@ -101,6 +101,6 @@ def test_a_subset_that_misses_the_worst_corner_falls_back_to_the_whole_box(monke
     out = search.optimize_joint(joint, cache={})
     assert out.info["nlp_corners"] == 16                           # the subset's answer was not kept
     assert out.objective == pytest.approx(whole.objective, rel=1e-9)
-    warm = search.optimize_joint(joint, cache={}, start=whole.gains)
-    assert warm.info["nlp_corners"] == 16 and warm.info["warm_start"]
-    assert warm.objective <= whole.objective * (1 + 1e-7)
+    warm = search.optimize_joint(joint, cache={}, start=whole.gains)    # the cold search, then the start
+    assert warm.info["nlp_corners"] == 16 and not warm.info["warm_start"]   # (it does not beat the cold answer)
+    assert warm.objective == pytest.approx(whole.objective, rel=1e-9)

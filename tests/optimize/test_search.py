@@ -286,9 +286,10 @@ def test_warm_started_solve_equals_the_cold_one_or_is_better_and_certified(overr
     assert out.status == Status.OPTIMAL
     assert certify_design(plants(j), out.gains, j.controller).absolutely_stable
     assert out.objective <= cold.objective * (1 + 1e-6)
-    if out.info["warm_start"]:
-        assert out.info["starts"] in (1, 2) and "warm" in out.info["timings_s"]   # the start (+ the coarse screen's best)
+    assert "warm" in out.info["timings_s"] and "neighbour" in out.info   # the cold search, then the start
+    if out.info["warm_start"]:                                      # the start's design beat it
+        assert out.objective < cold.objective
     else:
         assert out.objective == pytest.approx(cold.objective, rel=1e-6)
     if start is None and override is None:
-        assert out.info["warm_start"]                               # the optimum is its own warm start
+        assert not out.info["warm_start"]                           # the optimum does not beat itself

@@ -11,7 +11,7 @@ from synth.optimize.corners import with_corners
 from synth.optimize.data import EXTRA_SLOTS, constraint_grid, design_data
 from synth.optimize.rounds import compiled_nlp
 from synth.optimize.search import optimize_joint
-from synth.optimize.warm import known_sample
+from synth.optimize.warm import known_sample, warm_quick
 from synth.spec.load import load_problem
 from helpers import FOUR_GAIN
 
@@ -34,6 +34,6 @@ def test_same_problem_restarts_on_its_own_sample_and_a_changed_one_on_the_initia
     assert np.array_equal(known_sample(nlp, data2, known, constraint_grid(data2), nlp.n_omega), constraint_grid(data2))
     assert known_sample(nlp, data, None, omega, nlp.n_omega) is omega
     # and the re-solve of the same problem from its own design is a few iterations, no worse
-    again = optimize_joint(joint, cache=cache, start=cold.gains)
-    assert again.info["warm"]["iterations"][0] <= 6
+    again = optimize_joint(joint, cache=cache, start=cold.gains, warm_first=warm_quick)
+    assert again.info["warm_quick"]["iterations"] <= 6
     assert again.objective <= cold.objective * (1 + 1e-9)

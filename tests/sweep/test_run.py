@@ -308,16 +308,14 @@ def test_small_optimize_sweep(tmp_path):
         ref = solve_joint(problem, problem.joints[0], "optimize", False)
         refs.append(ref)
         if df["warm_start"].iloc[i]:
-            # a warm-started row (synth.optimize.search: the neighbour's design and the best coarse-screen point,
-            # refined on the full search's shared sample) equals the cold solve of its point within 1e-6, or is
-            # better and certified (above); before that refinement the 4.8 N·s/m row, warm from the 1.2 N·s/m
-            # design, measured 1.4798 against the cold 1.4785
-            assert (df["objective"].iloc[i] == pytest.approx(ref.objective, rel=1e-6)
-                    or df["objective"].iloc[i] < ref.objective)
+            # a warm-started row (synth.optimize.warm.beat_with: the neighbour's design refined after the cold
+            # search) is better than the cold solve of its point, and certified (above)
+            assert df["objective"].iloc[i] < ref.objective
             continue
         assert df["objective"].iloc[i] == pytest.approx(ref.objective, rel=1e-9)
         assert df["m_s_ff"].iloc[i] == pytest.approx(ref.gains.m_s_ff, rel=1e-6)
-    assert not df["warm_start"].iloc[0] and df["warm_start"].iloc[1]   # the 4.8 row is answered warm, within 1e-6
+    # the 1.2 row's design scores worse than the cold answer at 4.8 N·s/m: the cold answer is the row
+    assert not df["warm_start"].iloc[0] and not df["warm_start"].iloc[1]
     assert refs[0].objective == pytest.approx(1.9899, rel=1e-3)
     assert refs[1].objective == pytest.approx(1.4785, rel=1e-3)
     # more slave damping admits more inertia cancellation: none at 1.2 N·s/m (the sampled loop's

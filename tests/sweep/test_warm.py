@@ -69,20 +69,25 @@ def test_warm_starts_reach_the_solver_from_the_nearest_finished_point(tmp_path, 
 
 
 def test_warm_started_rows_equal_cold_solves(tmp_path):
+    """Every row of the shipped sweep is its point's cold solve, or better and certified: the
+    neighbour's design alone (the earlier warm path) left the (2.0, 0.6) N·s/m row at J = 2.1899
+    against the cold 2.1099 (+3.8 %)."""
     from synth.sweep.worker import warm_start_supported
 
     if not warm_start_supported():
         pytest.skip("synth.pipeline.solve_joint takes no warm start yet (needs the optimizer's hook)")
-    sw = load_sweep(write_sweep(tmp_path, {"method": "optimize", "grid": {"robot.slave.damping": [1.2, 1.5, 2.4]}}))
+    sw = load_sweep(REPO / "problems" / "sweep_damping.yaml")
     df = run_sweep(sw, tmp_path, workers=0).frame
-    assert df["warm_start"].any()
-    for i, b_s in enumerate((1.2, 1.5, 2.4)):
-        problem = load_problem(PSM, [f"robot.slave.damping={b_s}"])
+    assert len(df) == 25
+    for _, row in df.iterrows():
+        sets = [f"robot.master.damping={row['robot.master.damping']}", f"robot.slave.damping={row['robot.slave.damping']}"]
+        problem = load_problem(PSM, sets)
         ref = solve_joint(problem, problem.joints[0], "optimize", False)
-        row = df.iloc[i]
         assert row["status"] == ref.status.value
         if row["status"] in ("optimal", "optimal_inaccurate"):
             assert bool(row["absolutely_stable"])
-            assert row["objective"] <= ref.objective * (1 + 1e-6)
+            assert row["objective"] <= ref.objective * (1 + 1e-6), (sets, row["objective"], ref.objective)
             if not row["warm_start"]:
                 assert row["objective"] == pytest.approx(ref.objective, rel=1e-6)
+            else:
+                assert row["objective"] < ref.objective
