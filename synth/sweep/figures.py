@@ -15,13 +15,13 @@ from collections.abc import Callable
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
-from synth import units
+from synth import forked, units
 from synth.sweep.outcome import OK, SweepOutcome
 
 if TYPE_CHECKING:
     import pandas as pd
 
-__all__ = ["input_columns", "prepare", "summary_figures", "with_figures"]
+__all__ = ["GAINS_WEIGHT", "input_columns", "prepare", "summary_figures", "with_figures"]
 
 _PREPARING: list[threading.Thread] = []
 
@@ -106,20 +106,36 @@ def summary_figures(df: "pd.DataFrame", out_dir: Path | str, name: str | None = 
     if not axes_cols or not len(df):
         return []
     joints = list(dict.fromkeys(df["joint"])) if "joint" in df else [None]
-    paths = []
-    for col, label, scale in (("inertia_cancellation", "inertia cancellation m_s_ff / m_s (%)", units.percent),
-                              ("objective", "objective J (lower is more transparent)", _same)):
-        fig, axs = plt.subplots(1, len(joints), figsize=(5.2 * len(joints) + 0.8, 4.4), squeeze=False)
-        for ax, j in zip(axs[0], joints):
-            sub = df[df["joint"] == j] if j is not None else df
-            _panel(fig, ax, sub, axes_cols, col, scale, label)
-            ax.set_title(f"{j}" if j is not None and len(joints) > 1 else label, fontsize=10)
-        fig.suptitle(f"{prefix}: {label}" if len(joints) > 1 else prefix, fontsize=11)
-        fig.tight_layout()
-        path = out / f"{prefix}_{col}.png"
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
-        paths.append(path)
+    # three independent figures: a forked child draws some while this process draws the others
+    # (synth.forked: serial on a busy machine; the same files either way)
+    jobs = [lambda c=c: _map_figure(plt, df, out, prefix, axes_cols, joints, *c) for c in _MAPS]
+    jobs.append(lambda: _gains_figure(plt, df, out, prefix, axes_cols, joints))
+    return forked.run(jobs, weights=[1.0] * len(_MAPS) + [GAINS_WEIGHT])
+
+
+GAINS_WEIGHT = 2.0
+"""Drawing cost of the gains figure (three panels per joint) relative to one map figure."""
+
+
+def _map_figure(plt: Any, df: "pd.DataFrame", out: Path, prefix: str, axes_cols: list[str], joints: list[Any],
+                col: str, label: str, scale: Callable[[Any], Any]) -> Path:
+    """``<prefix>_<col>.png``: column ``col`` over the swept inputs, one panel per joint."""
+    fig, axs = plt.subplots(1, len(joints), figsize=(5.2 * len(joints) + 0.8, 4.4), squeeze=False)
+    for ax, j in zip(axs[0], joints):
+        sub = df[df["joint"] == j] if j is not None else df
+        _panel(fig, ax, sub, axes_cols, col, scale, label)
+        ax.set_title(f"{j}" if j is not None and len(joints) > 1 else label, fontsize=10)
+    fig.suptitle(f"{prefix}: {label}" if len(joints) > 1 else prefix, fontsize=11)
+    fig.tight_layout()
+    path = out / f"{prefix}_{col}.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def _gains_figure(plt: Any, df: "pd.DataFrame", out: Path, prefix: str, axes_cols: list[str],
+                  joints: list[Any]) -> Path:
+    """``<prefix>_gains.png``: the chosen ``k``, ``w0`` and ``m_s_ff`` against the first input, a row per joint."""
     fig, axs = plt.subplots(len(joints), 3, figsize=(13, 3.6 * len(joints)), squeeze=False)
     for row, j in zip(axs, joints):
         sub = df[df["joint"] == j] if j is not None else df
@@ -135,13 +151,18 @@ def summary_figures(df: "pd.DataFrame", out_dir: Path | str, name: str | None = 
     path = out / f"{prefix}_gains.png"
     fig.savefig(path, dpi=120)
     plt.close(fig)
-    paths.append(path)
-    return paths
+    return path
 
 
 def _same(v: Any) -> Any:
     """The identity: a column shown in its SI unit."""
     return v
+
+
+_MAPS: tuple[tuple[str, str, Callable[[Any], Any]], ...] = (
+    ("inertia_cancellation", "inertia cancellation m_s_ff / m_s (%)", units.percent),
+    ("objective", "objective J (lower is more transparent)", _same))
+"""The map figures: column, colour-bar label, display scale."""
 
 
 def _panel(fig: Any, ax: Any, sub: "pd.DataFrame", cols: list[str], col: str, scale: Callable[[Any], Any],
