@@ -3,7 +3,8 @@
 Both have ``slots`` (tasks that run at once), ``where`` (a phrase for the summary) and
 ``submit(tasks, key)`` (a chunk of points: :func:`synth.sweep.worker.solve_points`),
 ``wait(futures, timeout)``, ``broken(exceptions)``, ``close(cancel)``;
-:class:`_Local` also ``restart()`` after a worker died and broke its pool.  Signal handling lives
+:class:`_Local` also ``restart()`` after a worker died and broke its pool, and ``chunk_s``
+(:data:`LOCAL_CHUNK_S`: the work per task of cheap points, smaller than through Dask).  Signal handling lives
 here too: local workers ignore Ctrl-C (the driver handles it) and exit with the driver, and
 :class:`_terminate_as_interrupt` turns SIGTERM into :class:`KeyboardInterrupt` in the driver.
 """
@@ -20,8 +21,13 @@ from synth.errors import InputError
 from synth.sweep.server import ONE_THREAD, preload_modules, start_server
 from synth.sweep.worker import solve_points, worker_cache
 
-__all__ = ["ONE_THREAD", "SCHEDULER_TIMEOUT", "_Dask", "_Local", "_terminate_as_interrupt", "exceptions",
-           "preload_modules"]
+__all__ = ["LOCAL_CHUNK_S", "ONE_THREAD", "SCHEDULER_TIMEOUT", "_Dask", "_Local", "_terminate_as_interrupt",
+           "exceptions", "preload_modules"]
+
+LOCAL_CHUNK_S = 0.05
+"""Seconds of work per task on local workers when points are cheap: a round trip to a local process
+costs a few milliseconds (through a Dask scheduler tens: :data:`synth.sweep.run.CHUNK_S`), and a
+smaller chunk keeps warm starts fresh and the end of the sweep balanced."""
 
 SCHEDULER_TIMEOUT = 30.0
 """Seconds to reach a Dask scheduler and to see its first worker (``--scheduler-timeout``)."""
@@ -82,7 +88,7 @@ class _Local:
         from concurrent.futures import ProcessPoolExecutor
 
         ctx = start_server(method, simulate)   # a server started early (synth.sweep.server) is reused
-        self.slots, self.method, self.simulate = workers, method, simulate
+        self.slots, self.method, self.simulate, self.chunk_s = workers, method, simulate, LOCAL_CHUNK_S
         self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_local_worker,
                                         initargs=(os.getpid(), preload_modules(method, simulate)))
         self.where = f"{workers} local worker process{'es' if workers != 1 else ''}"

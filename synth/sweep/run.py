@@ -55,7 +55,8 @@ from synth.sweep.worker import failed_row, solve_point
 __all__ = ["CHUNK_S", "COMPACT_EVERY", "MAX_CHUNK", "WRITE_EVERY_S", "run_sweep"]
 
 COMPACT_EVERY = 256  # part files before an intermediate compaction
-CHUNK_S = 0.2        # seconds of work per task when points are cheap (one point per task otherwise)
+CHUNK_S = 0.2        # seconds of work per task when points are cheap (one point per task otherwise);
+                     # an executor's own ``chunk_s`` wins (local workers: a round trip costs milliseconds)
 MAX_CHUNK = 64       # points per task at most
 WRITE_EVERY_S = 0.25  # rows arriving sooner than this after the last write wait for the next one
 
@@ -183,7 +184,8 @@ def _drive(sweep: Sweep, todo: list[Point], executor: Any, store: Store, run_id:
     (:class:`~synth.sweep.order.Lanes`), so every task is sent with the freshest neighbours;
     finished points are remembered and the freed slots refilled before their rows are written, so
     a worker never waits for the driver's Parquet write.  Cheap points travel in chunks of about
-    :data:`CHUNK_S` seconds of work (measured on the points already solved), and rows arriving
+    :data:`CHUNK_S` seconds of work (the executor's ``chunk_s`` if it has one; measured on the points
+    already solved), at most half a slot's share of the points left, and rows arriving
     within :data:`WRITE_EVERY_S` of the last write are written together with the next ones (at
     the latest when the run ends or is interrupted).
 
@@ -247,11 +249,14 @@ def _drive(sweep: Sweep, todo: list[Point], executor: Any, store: Store, run_id:
     inflight: dict[Any, tuple[list[Point], int]] = {}
     attempts: dict[str, int] = {}
     per_point = [math.nan]   # seconds of work per point on a worker (running mean of what came back)
+    chunk_s = float(getattr(executor, "chunk_s", CHUNK_S))
 
     def refill() -> None:
         while plan and free:
             t = per_point[0]
-            size = 1 if not t > 0 else max(1, min(MAX_CHUNK, int(CHUNK_S / t), len(plan) // max(window, 1) or 1))
+            # at most half a slot's share of what is left: the last tasks are small, so no slot
+            # idles for long while another finishes a big chunk
+            size = 1 if not t > 0 else max(1, min(MAX_CHUNK, int(chunk_s / t), len(plan) // (2 * max(window, 1))))
             lane = free.pop(0)
             chunk = plan.take(lane if warm else 0, size)   # a point retried after its worker died goes alone
             p = chunk[0]
