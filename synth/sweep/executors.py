@@ -36,6 +36,9 @@ SCHEDULER_TIMEOUT = 30.0
 def _init_local_worker(driver_pid: int, modules: list[str]) -> None:
     """ProcessPoolExecutor initializer: the driver handles Ctrl-C; exit with the driver; the
     imports the points need (already done by a forkserver; what a spawned worker does first)."""
+    import gc
+
+    gc.enable()   # as the gc docs advise in a forked child (synth.sweep.gcpause resumed it already in the server)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     threading.Thread(target=_exit_with, args=(driver_pid,), daemon=True, name="synth-sweep-watchdog").start()
     _warm_imports(modules)

@@ -6,7 +6,9 @@ of those imports: when the driver started the server inside :func:`compile_ahead
 builds the compiled NLP of each joint of the sweep's first point into :data:`CACHE`, and every
 worker forked afterwards inherits it (:func:`synth.sweep.worker.worker_cache` starts from it), so
 no worker compiles the problem itself (~0.25 s each on problems/davinci_psm.yaml).  Anything that
-goes wrong here only leaves :data:`CACHE` empty: the workers then compile as before.
+goes wrong here only leaves :data:`CACHE` empty: the workers then compile as before.  Being the
+server's last import, it also resumes the garbage collector paused during the server's imports
+(:mod:`synth.sweep.gcpause`).
 """
 
 from __future__ import annotations
@@ -16,6 +18,8 @@ import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
+
+from synth.sweep import gcpause
 
 __all__ = ["CACHE", "ENV", "MAX_ENV", "compile_ahead"]
 
@@ -80,3 +84,4 @@ if os.environ.get(ENV):
         _compile(os.environ[ENV])
     except Exception:  # noqa: BLE001 - a failure here must not stop the forkserver: workers compile themselves
         CACHE.clear()
+gcpause.resume()   # the forkserver's last import: its collector runs again, what it loaded frozen

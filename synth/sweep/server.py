@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from synth.forked import ONE_THREAD
+from synth.sweep import gcpause
 
 __all__ = ["ONE_THREAD", "preload_modules", "start_early", "start_server"]
 
@@ -33,15 +34,15 @@ def preload_modules(method: str, simulate: bool = False) -> list[str]:
     list of str
     """
     # the certificate and its controller (numpy/scipy.linalg), and for the optimizer CasADi and
-    # its modules (~1 s), the simulator's numba (~0.5 s); nothing a point runs imports scipy.signal
-    mods = ["synth.sweep.worker", "synth.pipeline", "synth.optimize", "synth.model.controller", "synth.certify.joint"]
+    # its modules (~1 s), the simulator's numba (~0.5 s); nothing a point runs imports scipy.signal.
+    # First the collector's pause and last its resumption (synth.sweep.gcpause: only in a forkserver
+    # started by start_server), the compiled problem before it (synth.sweep.preload)
+    mods = ["synth.sweep.gcpause", "synth.sweep.worker", "synth.pipeline", "synth.optimize", "synth.model.controller", "synth.certify.joint"]
     if method == "optimize":
         mods += ["casadi", "synth.optimize.search", "synth.optimize.nlp", "synth.optimize.screen"]
     if simulate:
         mods += ["synth.sim.experiments"]
-    if method == "optimize":   # last: compiles the sweep's problem when the driver asked for it (synth.sweep.preload)
-        mods += ["synth.sweep.preload"]
-    return mods
+    return mods + ["synth.sweep.preload"]   # compiles the sweep's problem when the driver asked for it
 
 
 def start_server(method: str, simulate: bool) -> Any:
@@ -63,11 +64,12 @@ def start_server(method: str, simulate: bool) -> Any:
     """
     import multiprocessing as mp
 
-    saved = {k: os.environ.get(k) for k in ONE_THREAD}
+    saved = {k: os.environ.get(k) for k in (*ONE_THREAD, gcpause.ENV)}
     os.environ.update({k: "1" for k, v in saved.items() if v is None})
     try:
         ctx = mp.get_context("forkserver")
-        ctx.set_forkserver_preload(preload_modules(method, simulate))  # only the first start of a process uses it
+        # only the first start of a process uses it
+        ctx.set_forkserver_preload(["__main__", *preload_modules(method, simulate)])
         from multiprocessing import forkserver
 
         forkserver.ensure_running()          # returns at once; the server preloads meanwhile
