@@ -106,6 +106,19 @@ def _run(sweep: Any, workers: int) -> dict[str, Any]:
     return {"wall": wall, "out": out, "startup": startup, "tail": float(clock + wall - at.max()), **spent}
 
 
+def _server_cpu() -> float:
+    """CPU seconds the workers' forkserver has used so far (its interpreter, imports and compiled
+    problem: the start-up that every local sweep waits for), NaN when there is none."""
+    from multiprocessing import forkserver
+
+    pid = getattr(forkserver._forkserver, "_forkserver_pid", None)
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError, TypeError):
+        return float("nan")
+
+
 def _split(df: Any, load_s: float) -> dict[str, float]:
     """Median seconds per point on the worker: the whole point and its solve, certificate, load and the rest."""
     per = df.groupby("point_key").agg(total=("time_s", "max"), solve=("t_solve_s", "sum"), certify=("t_certify_s", "sum"))
@@ -142,7 +155,7 @@ def _grid(workers: int) -> dict[str, Any]:
     busiest = float(df.groupby("worker")["t_cpu_s"].sum().max())
     return {"wall": r["wall"], "startup": r["startup"], "cpu": float(df["t_cpu_s"].sum()),
             "cpu_bound": r["startup"] + busiest + r["tail"], "warm": float(r["out"].warm_share),
-            "load": os.getloadavg()[0]}
+            "busiest": busiest, "tail": r["tail"], "server_cpu": _server_cpu(), "load": os.getloadavg()[0]}
 
 
 def _cli(workers: int) -> float:
@@ -188,6 +201,7 @@ def measure(repeats: int = REPEATS) -> dict[str, Any]:
             "one_verified": f"{int(df['status'].isin(['optimal', 'optimal_inaccurate']).sum())}/{len(df)}",
             "point_times": res.point_times, "split": _split(df, load_s), "startup_s": r["startup"],
             "startup_share": r["startup"] / r["wall"], "tail_s": r["tail"], "wall_one": r["wall"],
+            "server_cpu": _server_cpu(),
             "store_s": {"append": r["append"], "compact": r["compact"]},
             # process CPU seconds per point on the worker: the figure least moved by other work on the machine
             "cpu_per_point": float(df.groupby("point_key")["t_cpu_s"].max().median())}
@@ -201,6 +215,10 @@ def measure(repeats: int = REPEATS) -> dict[str, Any]:
         one, two = _grid_child(1), _grid_child(2)
         pairs.append({"one": one, "two": two, "ratio": one["wall"] / two["wall"],
                       "ratio_cpu": one["cpu_bound"] / two["cpu_bound"]})
+    # Amdahl: the start-up and the tail are paid once either way, only the workers' CPU divides by two
+    s, w, tail = (statistics.median(p["one"][k] for p in pairs) for k in ("startup", "busiest", "tail"))
+    out["ratio_best"] = (s + w + tail) / (s + w / 2 + tail)
+    out["overhead_for_goal"] = w / 8    # (s + w + t) / (s + w/2 + t) >= 1.8  <=>  s + t <= w / 8
     out |= {"grid": pairs, "ratio_2_vs_1": statistics.median(p["ratio"] for p in pairs),
             "ratio_cpu_bound": statistics.median(p["ratio_cpu"] for p in pairs),
             "grid_1_pps": GRID / statistics.median(p["one"]["wall"] for p in pairs),
@@ -221,8 +239,10 @@ def _print(label: str, m: dict[str, Any]) -> None:
     if "startup_s" in m:
         st = m["store_s"]
         print(f"    start-up (call to the first point's start on the worker) {m['startup_s']:.2f} s = "
-              f"{100 * m['startup_share']:.0f}% of {m['wall_one']:.2f} s; tail (last point's end to the return) "
-              f"{m['tail_s']:.2f} s; the driver's store: part files {st['append']:.3f} s, compaction {st['compact']:.3f} s")
+              f"{100 * m['startup_share']:.0f}% of {m['wall_one']:.2f} s, of which the forkserver's CPU (interpreter, "
+              f"imports, the first point's NLP) {m.get('server_cpu', float('nan')):.2f} s; tail (last point's end to "
+              f"the return) {m['tail_s']:.2f} s; the driver's store: part files {st['append']:.3f} s, compaction "
+              f"{st['compact']:.3f} s")
     if pt:
         print(f"    per point on the worker: median {pt['median']:.3f} s, max {pt['max']:.3f} s; warm "
               f"{pt.get('warm_median', float('nan')):.3f} s ({pt['warm_points']} points), cold "
@@ -247,6 +267,11 @@ def _print(label: str, m: dict[str, Any]) -> None:
               f"2-vs-1 {m['ratio_2_vs_1']:.2f}x over {len(m['grid'])} pairs (goal >= 1.8x); from the workers' CPU "
               f"seconds (start-up + busiest worker's CPU + tail: what an idle machine would show) "
               f"{m['ratio_cpu_bound']:.2f}x")
+        if "ratio_best" in m:
+            cpu = statistics.median(p["one"]["server_cpu"] for p in m["grid"])
+            print(f"    bound: with the 1-worker run's start-up, CPU and tail (medians; forkserver CPU {cpu:.2f} s) a "
+                  f"perfect split of the points gives {m['ratio_best']:.2f}x; 1.8x needs start-up + tail <= "
+                  f"{m['overhead_for_goal']:.2f} s (the busiest CPU / 8)")
     if "ratio_server_running" in m:
         walls = ", ".join(f"{a:.2f}/{b:.2f} s" for a, b in m["grid_server_running"])
         print(f"  12-point grid in this process after the runs above (the forkserver already running, its problem "

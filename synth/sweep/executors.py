@@ -88,9 +88,9 @@ class _Local:
     """
 
     def __init__(self, workers: int, method: str = "paper-rules", simulate: bool = False) -> None:
-        from concurrent.futures import ProcessPoolExecutor
+        ctx = start_server(method, simulate)   # first: a server started early (synth.sweep.server) is reused
+        from concurrent.futures import ProcessPoolExecutor   # imported while the server starts
 
-        ctx = start_server(method, simulate)   # a server started early (synth.sweep.server) is reused
         self.slots, self.method, self.simulate, self.chunk_s = workers, method, simulate, LOCAL_CHUNK_S
         self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_local_worker,
                                         initargs=(os.getpid(), preload_modules(method, simulate)))
