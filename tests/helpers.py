@@ -125,3 +125,36 @@ def assert_passive(w: dict[str, Any]) -> None:
     for side in ("hand", "environment"):
         assert set(w[side]) == {"mass", "damping", "stiffness"}
         assert all(v >= 0 and math.isfinite(v) for v in w[side].values()), w
+
+
+class FakeExecutor:
+    """Synchronous stand-in for a sweep's pool of ``slots`` workers (synth.sweep.run's executor
+    interface): solves each chunk on submit, records its size in ``chunks``, optionally reports every
+    point as taking ``seconds`` on the worker, and has ``chunk_s`` (its work per task) when given one."""
+
+    def __init__(self, slots: int, seconds: float | None = None, chunk_s: float | None = None) -> None:
+        self.slots, self.seconds, self.chunks, self.where = slots, seconds, [], "fake"
+        if chunk_s is not None:
+            self.chunk_s = chunk_s
+
+    def submit(self, tasks: list[dict[str, Any]], key: str) -> Any:
+        from concurrent.futures import Future
+
+        from synth.sweep.worker import solve_points
+
+        self.chunks.append(len(tasks))
+        results = solve_points(tasks)
+        if self.seconds is not None:
+            results = [[{**r, "time_s": self.seconds} for r in rows] for rows in results]
+        f: Future = Future()
+        f.set_result(results)
+        return f
+
+    def wait(self, futures: list[Any], timeout: float) -> list[Any]:
+        return futures
+
+    def broken(self, excs: list[BaseException]) -> bool:
+        return False
+
+    def close(self, cancel: bool = False) -> None:
+        pass

@@ -11,35 +11,8 @@ import pytest
 
 import synth.sweep.run as run
 from synth.spec.sweep import load_sweep
-from synth.sweep.worker import solve_points
 
-from helpers import write_sweep
-
-
-class FakeExecutor:
-    """Synchronous stand-in for a pool of ``slots`` workers: solves each chunk on submit, records its size,
-    and optionally reports every point as taking ``seconds`` on the worker."""
-
-    def __init__(self, slots: int, seconds: float | None = None) -> None:
-        self.slots, self.seconds, self.chunks, self.where = slots, seconds, [], "fake"
-
-    def submit(self, tasks: list[dict[str, Any]], key: str) -> Future:
-        self.chunks.append(len(tasks))
-        results = solve_points(tasks)
-        if self.seconds is not None:
-            results = [[{**r, "time_s": self.seconds} for r in rows] for rows in results]
-        f: Future = Future()
-        f.set_result(results)
-        return f
-
-    def wait(self, futures: list[Future], timeout: float) -> list[Future]:
-        return futures
-
-    def broken(self, excs: list[BaseException]) -> bool:
-        return False
-
-    def close(self, cancel: bool = False) -> None:
-        pass
+from helpers import FakeExecutor, write_sweep
 
 
 COLS = ["point", "point_key", "joint", "k", "w0", "m_s_ff", "objective", "absolutely_stable", "status"]
