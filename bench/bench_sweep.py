@@ -14,7 +14,10 @@ problem — timed here, as the worker does it — and the rest), then ``cli.py s
 end to end (figures included).  The 12-point grid runs each in a fresh interpreter, 1 and 2
 workers in turn, :data:`REPEATS` pairs; the ratio is their median, also computed from the workers'
 CPU seconds (start-up + the busiest worker's CPU + tail), which other work on the machine moves
-least.
+least.  The start-up is split into the forkserver's CPU seconds (its interpreter, imports and the
+first point's compiled NLP, read from ``/proc``) and the rest, and the Amdahl bound is printed: the
+start-up and the tail are paid once with either worker count, so even a perfect split of the points
+gives (S + W + T) / (S + W/2 + T), and 1.8x needs S + T <= W/8 (W: the 1-worker run's CPU seconds).
 
 ``python bench/bench_sweep.py --against REV`` also measures the synth of git revision ``REV``
 (``git archive`` into a temporary folder) in the same run, the two versions one after the other,
