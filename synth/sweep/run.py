@@ -16,8 +16,8 @@ margins) and streams one row per point and joint into ``DIR/<name>.parquet``:
   (of :func:`~synth.pipeline.solve_joint`), ``t_cpu_s`` (process CPU time of the whole point, on its
   first joint's row), ``time_s`` (the whole point's wall time on the worker, on each of its rows),
   ``worker`` (host:pid), ``run_id``, ``finished_at`` (UTC);
-* ``warm_start``: True when the row was answered by a warm start from the gains of the nearest
-  finished point (:mod:`.warm`; method ``optimize`` only, when the optimizer takes a start);
+* ``warm_start``: True when the gains of the nearest finished point (:mod:`.warm`), refined after
+  the full search, beat it (:func:`synth.optimize.warm.beat_with`; method ``optimize`` only);
 * ``on_bound`` (free gains at a bound) and ``sim.*`` (the simulation's metrics, with ``simulate``).
 
 Execution (:mod:`.executors`, :mod:`.worker`) keeps long-lived workers — a :class:`concurrent.futures.ProcessPoolExecutor` (forkserver,
