@@ -9,6 +9,7 @@ from typing import Callable
 import pytest
 
 from helpers import REPO, cli
+from synth import forked
 
 
 
@@ -22,3 +23,11 @@ def repo_root() -> Path:
 def run_cli() -> Callable[..., subprocess.CompletedProcess[str]]:
     """Run ``python cli.py ARGS...`` from the repository root; returns the completed process."""
     return cli
+
+
+@pytest.fixture()
+def forking(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Fork whatever the machine's load (:mod:`synth.forked`: the tests must see the parallel path)."""
+    monkeypatch.setattr(forked, "PARALLEL", True)
+    monkeypatch.setattr(forked, "cpus", lambda: 2)
+    monkeypatch.setattr(forked, "idle_cpu", lambda: True)

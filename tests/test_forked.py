@@ -28,14 +28,6 @@ from helpers import REPO
 PARENT = os.getpid()
 
 
-@pytest.fixture()
-def forking(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Fork whatever the machine's load (the tests must see the parallel path)."""
-    monkeypatch.setattr(forked, "PARALLEL", True)
-    monkeypatch.setattr(forked, "cpus", lambda: 2)
-    monkeypatch.setattr(forked, "idle_cpu", lambda: True)
-
-
 def _where(tag: Any) -> tuple[Any, int]:
     return tag, os.getpid()
 

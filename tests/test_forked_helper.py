@@ -26,13 +26,6 @@ from helpers import REPO
 PARENT = os.getpid()
 
 
-@pytest.fixture()
-def forking(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(forked, "PARALLEL", True)
-    monkeypatch.setattr(forked, "cpus", lambda: 2)
-    monkeypatch.setattr(forked, "idle_cpu", lambda: True)
-
-
 def _alive(pid: int) -> bool:
     try:
         fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()

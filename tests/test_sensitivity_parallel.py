@@ -36,13 +36,6 @@ def solved():
     return problem, jr, serial
 
 
-@pytest.fixture()
-def forking(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(forked, "PARALLEL", True)
-    monkeypatch.setattr(forked, "cpus", lambda: 2)
-    monkeypatch.setattr(forked, "idle_cpu", lambda: True)
-
-
 def _spy(monkeypatch: pytest.MonkeyPatch, die_in_child: bool = False) -> list[int]:
     """Count the re-solves run in this process (a child's are not seen here)."""
     seen: list[int] = []

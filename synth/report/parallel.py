@@ -37,10 +37,6 @@ Job = tuple[str, Callable[[], Any]]
 Outcome = tuple[bool, Any]
 """``(True, Figure)``, or ``(False, "ExceptionName: message")`` for a figure that could not be drawn."""
 
-_cpus = forked.cpus
-_idle_cpu = forked.idle_cpu
-
-
 def split(whats: list[str]) -> tuple[list[int], list[int]]:
     """Indices of the jobs this process draws and of those the child draws, balanced by :data:`WEIGHTS`.
 
@@ -72,7 +68,7 @@ def _one(job: Job) -> Outcome:
 
 
 def _usable(n_jobs: int) -> bool:
-    return PARALLEL and n_jobs >= 3 and forked.PARALLEL and _cpus() >= 2 and _idle_cpu()
+    return PARALLEL and n_jobs >= 3 and forked.should_fork(n_jobs)
 
 
 def _fresh_fonts() -> None:

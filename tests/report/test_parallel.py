@@ -9,17 +9,10 @@ from typing import Any
 import pytest
 
 import synth.report as report
+from synth import forked
 from synth.report import content, figures, parallel
 
 PARENT = os.getpid()
-
-
-@pytest.fixture()
-def forking(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Fork whatever the machine's load (the test must see the parallel path)."""
-    monkeypatch.setattr(parallel, "PARALLEL", True)
-    monkeypatch.setattr(parallel, "_cpus", lambda: 2)
-    monkeypatch.setattr(parallel, "_idle_cpu", lambda: True)
 
 
 def _where(tag: str) -> tuple[str, int]:
@@ -75,9 +68,9 @@ def test_serial_when_switched_off_or_busy(monkeypatch: pytest.MonkeyPatch) -> No
     monkeypatch.setattr(parallel, "PARALLEL", False)
     assert {o[1][1] for o in parallel.draw(jobs)} == {PARENT}
     monkeypatch.setattr(parallel, "PARALLEL", True)
-    monkeypatch.setattr(parallel, "_idle_cpu", lambda: False)
+    monkeypatch.setattr(forked, "idle_cpu", lambda: False)
     assert {o[1][1] for o in parallel.draw(jobs)} == {PARENT}
-    monkeypatch.setattr(parallel, "_idle_cpu", lambda: True)
+    monkeypatch.setattr(forked, "idle_cpu", lambda: True)
     assert {o[1][1] for o in parallel.draw(jobs[:2])} == {PARENT}     # too few to share
 
 
@@ -87,8 +80,9 @@ def test_report_figures_are_the_same_bytes_either_way(result: Path, monkeypatch:
     monkeypatch.setattr(parallel, "PARALLEL", False)
     serial = figures.render(joint)
     monkeypatch.setattr(parallel, "PARALLEL", True)
-    monkeypatch.setattr(parallel, "_cpus", lambda: 2)
-    monkeypatch.setattr(parallel, "_idle_cpu", lambda: True)
-    forked = figures.render(joint)
-    assert [f.key for f in forked] == [f.key for f in serial] and len(serial) >= 5
-    assert [f.png for f in forked] == [f.png for f in serial]
+    monkeypatch.setattr(forked, "PARALLEL", True)
+    monkeypatch.setattr(forked, "cpus", lambda: 2)
+    monkeypatch.setattr(forked, "idle_cpu", lambda: True)
+    shared = figures.render(joint)
+    assert [f.key for f in shared] == [f.key for f in serial] and len(serial) >= 5
+    assert [f.png for f in shared] == [f.png for f in serial]
