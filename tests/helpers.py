@@ -8,7 +8,10 @@ formulas live in ``tests/oracle.py``.
 from __future__ import annotations
 
 import dataclasses
+import contextlib
 import math
+import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -188,3 +191,56 @@ class FakeExecutor:
 
     def close(self, cancel: bool = False) -> None:
         pass
+
+
+PREVIOUS_SET = ("result.json", "report.html", "report.md", "report.json")
+"""The files of a solve's output set, as an interrupt test leaves them before the run."""
+
+
+def previous_set(out: Path) -> dict[str, bytes]:
+    """Write a previous run's output set into ``out`` (one line per file); its contents by name.
+
+    Parameters
+    ----------
+    out : Path
+        An existing folder.
+
+    Returns
+    -------
+    dict of str to bytes
+    """
+    before = {n: f"previous {n}".encode() for n in PREVIOUS_SET}
+    for n, data in before.items():
+        (out / n).write_bytes(data)
+    return before
+
+
+def alive(pid: int) -> bool:
+    """``pid`` exists and is not a zombie (Linux ``/proc``).
+
+    Parameters
+    ----------
+    pid : int
+
+    Returns
+    -------
+    bool
+    """
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return False
+    return fields[0] not in ("Z", "X")
+
+
+def reap_session(p: subprocess.Popen[Any]) -> None:
+    """Kill whatever is left of ``p``'s session (workers, helpers, forkserver) and wait for ``p``.
+
+    Parameters
+    ----------
+    p : subprocess.Popen
+        Started with ``start_new_session=True``.
+    """
+    with contextlib.suppress(ProcessLookupError, PermissionError):
+        os.killpg(p.pid, signal.SIGKILL)
+    p.wait()

@@ -34,7 +34,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
-from helpers import REPO as ROOT, heavy_psm
+from helpers import REPO as ROOT, heavy_psm, previous_set, reap_session
 
 
 PAPER = ROOT / "problems" / "paper_example.yaml"
@@ -71,14 +71,6 @@ def _signal_and_time(p: subprocess.Popen[bytes], sig: int) -> float:
     return time.monotonic() - sent
 
 
-def _reap(p: subprocess.Popen[bytes]) -> None:
-    try:
-        os.killpg(p.pid, signal.SIGKILL)   # whatever is left of the session (workers, forkserver)
-    except (ProcessLookupError, PermissionError):
-        pass
-    p.wait()
-
-
 def _session(sid: int) -> list[int]:
     """Live (not zombie) processes of session ``sid``."""
     out = []
@@ -107,9 +99,7 @@ def test_solve_stops_within_2_s_even_inside_casadi_and_keeps_the_previous_set(tm
                                                                              after_s: float) -> None:
     out = tmp_path / "out"
     out.mkdir()
-    before = {n: f"previous {n}".encode() for n in ("result.json", "report.html", "report.md", "report.json")}
-    for n, data in before.items():
-        (out / n).write_bytes(data)
+    before = previous_set(out)
     err = tmp_path / "err.txt"
     with open(err, "wb") as f:
         p = subprocess.Popen([sys.executable, "cli.py", "solve", str(_large_solve(tmp_path)), "--out", str(out)], cwd=ROOT,
@@ -123,7 +113,7 @@ def test_solve_stops_within_2_s_even_inside_casadi_and_keeps_the_previous_set(tm
         assert p.poll() is None, "the solve finished before it could be interrupted"
         seconds = _signal_and_time(p, sig)
     finally:
-        _reap(p)
+        reap_session(p)
     text = err.read_text()
     assert p.returncode == 130, text
     assert text.strip().splitlines()[-1] == "interrupted" and "Traceback" not in text
@@ -163,7 +153,7 @@ def test_simulate_stops_within_2_s_inside_the_kernel_and_keeps_the_previous_file
         assert not list(next(out.glob(".tmp-*")).iterdir()), "the first run is already written"
         seconds = _signal_and_time(p, sig)
     finally:
-        _reap(p)
+        reap_session(p)
     text = err.read_text()
     assert p.returncode == 130, text
     assert text.strip().splitlines()[-1] == "interrupted" and "Traceback" not in text
@@ -202,7 +192,7 @@ def test_sweep_on_workers_stops_within_2_s_and_keeps_the_finished_points(tmp_pat
             time.sleep(0.1)
         left = _session(p.pid)
     finally:
-        _reap(p)
+        reap_session(p)
     text = err.read_text()
     assert p.returncode == 130, text
     assert "Traceback" not in text and text.strip().splitlines()[-1] == "interrupted"

@@ -23,7 +23,7 @@ from typing import Any, Iterator
 import pytest
 
 from synth import forked
-from helpers import REPO
+from helpers import REPO, alive, previous_set, reap_session
 
 PARENT = os.getpid()
 
@@ -37,15 +37,6 @@ def _mark(path: Path) -> None:
     tmp = path.with_suffix(f".{os.getpid()}")
     tmp.write_text(str(os.getpid()))
     os.replace(tmp, path)
-
-
-def _alive(pid: int) -> bool:
-    """``pid`` exists and is not a zombie."""
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    except OSError:
-        return False
-    return fields[0] not in ("Z", "X")
 
 
 # ------------------------------------------------------------------------------------------
@@ -143,7 +134,7 @@ def test_a_job_failing_everywhere_raises_here_and_leaves_no_child(forking: None,
     with pytest.raises(ValueError, match="cannot"):
         forked.run([lambda: 0, child_pid, lambda: 1, fails])     # 0, 2 here; 1, 3 in the child
     pid = int(marker.read_text())
-    assert pid != PARENT and not _alive(pid)
+    assert pid != PARENT and not alive(pid)
 
 
 def test_a_child_that_dies_at_once_delivers_nothing(forking: None) -> None:
@@ -181,7 +172,7 @@ def test_an_overdue_child_is_killed_and_its_jobs_run_here(forking: None, monkeyp
     out = forked.run([lambda: _where("a"), stuck])
     assert out == [("a", PARENT), ("here", PARENT)]
     assert time.monotonic() - t0 < 30
-    assert not marker.exists() or not _alive(int(marker.read_text()))   # killed, perhaps before it began
+    assert not marker.exists() or not alive(int(marker.read_text()))   # killed, perhaps before it began
 
 
 # ------------------------------------------------------------------------------------------
@@ -268,7 +259,7 @@ def test_an_interrupt_here_kills_the_child_first(forking: None, tmp_path: Path) 
     with pytest.raises(KeyboardInterrupt):
         forked.run([interrupted_here, long_in_child])
     pid = int(marker.read_text())
-    assert pid != PARENT and not _alive(pid)
+    assert pid != PARENT and not alive(pid)
 
 
 SCRIPT = textwrap.dedent("""
@@ -311,9 +302,9 @@ def test_no_child_outlives_an_interrupted_or_vanished_parent(tmp_path: Path, how
             p.send_signal(signal.SIGINT)            # to the parent alone
         assert p.wait(timeout=30) == 130
         deadline = time.monotonic() + 5            # the kernel kills an orphan at once (PR_SET_PDEATHSIG)
-        while _alive(child) and time.monotonic() < deadline:
+        while alive(child) and time.monotonic() < deadline:
             time.sleep(0.02)
-        assert not _alive(child)
+        assert not alive(child)
 
 
 @contextlib.contextmanager
@@ -322,9 +313,7 @@ def _reaped(p: subprocess.Popen[bytes]) -> Iterator[None]:
     try:
         yield
     finally:
-        with contextlib.suppress(ProcessLookupError, PermissionError):
-            os.killpg(p.pid, signal.SIGKILL)
-        p.wait()
+        reap_session(p)
 
 
 def _children(pid: int) -> list[int]:
@@ -348,9 +337,7 @@ def test_solve_interrupted_during_the_forked_re_solves_leaves_no_child(tmp_path:
     it has a child (the sensitivity's)."""
     out = tmp_path / "out"
     out.mkdir()
-    before = {n: f"previous {n}".encode() for n in ("result.json", "report.html", "report.md", "report.json")}
-    for n, data in before.items():
-        (out / n).write_bytes(data)
+    before = previous_set(out)
     err = tmp_path / "err.txt"
     with open(err, "wb") as f:
         p = subprocess.Popen([sys.executable, "-c", FORCED, "solve", str(REPO / "problems" / "davinci_psm.yaml"),
@@ -367,9 +354,9 @@ def test_solve_interrupted_during_the_forked_re_solves_leaves_no_child(tmp_path:
         p.wait(timeout=60)
         seconds = time.monotonic() - sent
         deadline = time.monotonic() + 5
-        while any(map(_alive, kids)) and time.monotonic() < deadline:
+        while any(map(alive, kids)) and time.monotonic() < deadline:
             time.sleep(0.05)
-        left = [k for k in kids if _alive(k)]
+        left = [k for k in kids if alive(k)]
     text = err.read_text()
     assert p.returncode == 130, text
     assert text.strip().splitlines()[-1] == "interrupted" and "Traceback" not in text, text

@@ -21,17 +21,9 @@ from typing import Any
 import pytest
 
 from synth import forked
-from helpers import REPO
+from helpers import REPO, alive, reap_session
 
 PARENT = os.getpid()
-
-
-def _alive(pid: int) -> bool:
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    except OSError:
-        return False
-    return fields[0] not in ("Z", "X")
 
 
 def _square(x: int) -> tuple[int, int]:
@@ -76,7 +68,7 @@ def test_calls_are_served_in_order_by_one_other_process(forking: None) -> None:
     finally:
         pid = h.pid
         h.close()
-    assert not _alive(pid) and h.reply() == (False, "the helper is closed")
+    assert not alive(pid) and h.reply() == (False, "the helper is closed")
     h.close()                                          # idempotent
 
 
@@ -158,14 +150,14 @@ def test_a_helper_that_dies_or_is_overdue_is_reported_and_gone(forking: None) ->
     pid = h.pid
     h.call(_die)
     ok, why = h.reply()
-    assert not ok and "died" in why and not _alive(pid)
+    assert not ok and "died" in why and not alive(pid)
     h = forked.Helper.start()
     assert h is not None
     pid = h.pid
     h.call(_nap, 60)
     t0 = time.monotonic()
     ok, why = h.reply(timeout=0.3)
-    assert not ok and "overdue" in why and time.monotonic() - t0 < 5 and not _alive(pid)
+    assert not ok and "overdue" in why and time.monotonic() - t0 < 5 and not alive(pid)
 
 
 def test_no_helper_when_forking_is_off_or_the_machine_busy(forking: None, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -228,12 +220,8 @@ def test_no_helper_outlives_an_interrupted_or_vanished_parent(tmp_path: Path, ho
             p.send_signal(signal.SIGINT)            # to the parent alone
         assert p.wait(timeout=30) == 130
         deadline = time.monotonic() + 5
-        while _alive(helper) and time.monotonic() < deadline:
+        while alive(helper) and time.monotonic() < deadline:
             time.sleep(0.02)
-        assert not _alive(helper)
+        assert not alive(helper)
     finally:
-        try:
-            os.killpg(p.pid, signal.SIGKILL)
-        except (ProcessLookupError, PermissionError):
-            pass
-        p.wait()
+        reap_session(p)

@@ -25,7 +25,7 @@ from typing import Any
 
 import pytest
 
-from helpers import REPO
+from helpers import REPO, alive, previous_set, reap_session
 
 PSM = REPO / "problems" / "davinci_psm.yaml"
 WRAP = """
@@ -116,20 +116,11 @@ def test_the_helper_gives_the_serial_outputs(runs: dict[str, tuple[Path, Path]],
     assert not list(out.glob(".tmp-*"))
 
 
-def _alive(pid: int) -> bool:
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
-    except OSError:
-        return False
-
-
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_interrupted_while_the_helper_writes_the_reports(tmp_path: Path, sig: int) -> None:
     out, marker, err = tmp_path / "out", tmp_path / "marker", tmp_path / "err.txt"
     out.mkdir()
-    before = {n: f"previous {n}".encode() for n in ("result.json", "report.html", "report.md", "report.json")}
-    for n, data in before.items():
-        (out / n).write_bytes(data)
+    before = previous_set(out)
     scratch_before = set(Path(os.environ.get("TMPDIR", "/tmp")).glob("synth-ahead-*"))
     with open(err, "wb") as f:
         p = subprocess.Popen([sys.executable, "-c", WRAP, "slow", str(marker), "solve", str(PSM), "--out", str(out)],
@@ -147,19 +138,15 @@ def test_interrupted_while_the_helper_writes_the_reports(tmp_path: Path, sig: in
         p.wait(timeout=60)
         seconds = time.monotonic() - sent
         deadline = time.monotonic() + 5
-        while _alive(helper) and time.monotonic() < deadline:
+        while alive(helper) and time.monotonic() < deadline:
             time.sleep(0.05)
     finally:
-        try:
-            os.killpg(p.pid, signal.SIGKILL)
-        except (ProcessLookupError, PermissionError):
-            pass
-        p.wait()
+        reap_session(p)
     text = err.read_text()
     assert p.returncode == 130, text
     assert text.strip().splitlines()[-1] == "interrupted" and "Traceback" not in text, text
     assert seconds <= 2.0, f"{seconds:.2f} s from the signal to the exit"
-    assert not _alive(helper)
+    assert not alive(helper)
     assert {n: (out / n).read_bytes() for n in before} == before
     assert not list(out.glob(".tmp-*")) and not (out / "report_figures").exists()
     assert set(Path(os.environ.get("TMPDIR", "/tmp")).glob("synth-ahead-*")) <= scratch_before
