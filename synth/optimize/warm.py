@@ -1,6 +1,7 @@
 """The quick warm path of :func:`synth.optimize.search.optimize_joint` (``warm_first=``): one
 IPOPT start from a given design, refined on the shared constraint sample and exchanged with the
-checker, without the coarse screen and second start that make a sweep row equal a cold solve.
+checker, without a screen: a local answer near the design.  (A sweep's neighbour is
+:func:`beat_with`, one more candidate after the full search.)
 
 It is what :mod:`synth.sensitivity` re-solves with: each change (a damping ×1.5, the loop rate
 ×2, a relaxed bound, a neighbouring uncertainty level) moves the optimum a little, and the
@@ -116,12 +117,11 @@ def warm_full(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant],
     and sent to the same exchange with the checker.  The certified design and its objective when
     it is no worse than that screen's best point, else None (the full search runs).
 
-    The screen's start and the shared refinement are what make a warm answer the cold one: a
-    neighbour's design alone can land in the nearest ripple minimum of ``k`` (then the screen
-    predicts better and its start runs, or the answer is worse than the screen and the full
-    search runs), and the exchange's deeper interior offsets alone cost the last 0.1 % of the
-    objective.  On the 24 warm points of problems/sweep_damping.yaml the screen's start never
-    reached below the neighbour's, and the screen predicted above it every time (by 0.3–10 %).
+    The fallback of :func:`warm_quick` (the sensitivity re-solves), whose contract is a fresh
+    solve's objective within 0.5 %: a local answer, not a cold solve's.  It was the sweep's warm
+    path until a row of problems/sweep_damping.yaml came out 3.8 % above its cold solve (the
+    neighbour's basin; the screen's best point scored above both); sweeps now run the full
+    search and :func:`beat_with`.
 
     Parameters
     ----------
