@@ -31,7 +31,7 @@ from synth.model.twoport import band_omega, joint_gains, plants
 from synth.optimize.constraints import EvalPoints
 from synth.spec.problem import GAIN_NAMES, Joint, gain_bounds
 
-__all__ = ["LOG_SCALED", "SAFETY", "EXTRA_SLOTS", "DesignData", "design_data", "constraint_grid", "constraint_points",
+__all__ = ["LOG_SCALED", "SAFETY", "EXTRA_SLOTS", "FIRST_SLOTS", "DesignData", "design_data", "constraint_grid", "constraint_points",
            "normaliser",
            "padded"]
 
@@ -43,8 +43,13 @@ SAFETY = 1e-5
 solvers never leaves a design a hair outside the checker's tolerance."""
 
 EXTRA_SLOTS = 64
-"""Constraint-frequency slots kept free for the exchange rounds (compiled problems keep
-their size; unused slots repeat an existing frequency)."""
+"""Constraint-frequency slots a compiled problem holds beyond its initial grid, for the
+exchange rounds (unused slots repeat the highest frequency)."""
+
+FIRST_SLOTS = 16
+"""Slots beyond the initial grid of the first solver a compiled problem builds; a sample that
+outgrows it moves to one with all the grid + :data:`EXTRA_SLOTS` slots
+(:class:`synth.optimize.nlp.NlpProblem`)."""
 
 
 @dataclass(frozen=True)

@@ -37,6 +37,7 @@ exchange round and every sweep point of the same structure.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from typing import Any
@@ -45,13 +46,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from synth.optimize.nlp_result import NlpResult, map_status
-from synth.optimize.pairs import add, div, mul, scale
+from synth.optimize.pairs import add, mul, scale
 from synth.optimize.status import Status
 from synth.spec.problem import GAIN_NAMES
-from synth.optimize.constraints import noise_nodes
-from synth.optimize.data import SAFETY, DesignData, normaliser
+from synth.optimize.data import SAFETY, DesignData, normaliser, padded
 from synth.optimize.nlp_chunks import Pieces, band_layout, objective_pieces, slots, stability_pieces
 from synth.optimize.nlp_hessian import epigraph, grad_f, hess_lag, jac_g
+from synth.optimize.nlp_terms import corner_terms, env_terms, noise_rows
 
 __all__ = ["LBFGS_ITER", "LOCAL_OPTIONS", "REMEMBERED", "WARM_OPTIONS", "EXPAND_CORNERS", "map_status", "NlpResult", "NlpProblem"]
 
@@ -91,19 +92,9 @@ derivatives; above, each corner's objective is one SX function mapped over the c
 graph with the chunked derivatives of :mod:`synth.optimize.nlp_chunks`, which build ~5x faster
 and evaluate as fast.  0: always the latter (tests raise it to compare against the expanded form)."""
 
-class NlpProblem:
-    """The compiled IPOPT problem for one structure.
-
-    Parameters
-    ----------
-    data : DesignData
-        Fixes the structure (free gains, counts, metric, robust aggregation, noise).
-    n_omega : int
-        Number of constraint-frequency slots.
-    ipopt : dict, optional
-        Extra IPOPT options (defaults: ``tol`` 1e-9, ``mu_init`` 1e-4 so that a start near
-        the constraint boundary is not pushed far into the interior first).
-    """
+class _Compiled:
+    """The IPOPT problem of one structure compiled for ``n_omega`` constraint slots (a whole
+    number of :data:`~synth.optimize.nlp_chunks.SLOT_CHUNK` chunks); see :class:`NlpProblem`."""
 
     def __init__(self, data: DesignData, n_omega: int, ipopt: dict[str, Any] | None = None) -> None:
         import casadi as ca
@@ -176,7 +167,7 @@ class NlpProblem:
         worst_metric = data.metric == "worst_case"
         cc = ca.SX.sym("corner", 4)
         plant = (cc[0], cc[1], cc[2], cc[3])
-        total, werr, worst_start = self._corner_terms(ca, data, zs(syms["band"], plant), syms)
+        total, werr, worst_start = corner_terms(ca, data, zs(syms["band"], plant), syms)
         f_corner = ca.Function("corner_objective", [y, par, cc], [total, werr if worst_metric else ca.SX(0, 1)])
         f_start = ca.Function("corner_start", [y, par, cc], [worst_start, total])
         at, o = {}, 0
@@ -185,7 +176,7 @@ class NlpProblem:
             o += sizes[k]
 
         def chunk_err(band: Any, env: Any) -> Any:
-            return self._env_terms(ca, data, zs(band, plant), (env[0], env[1], env[2]), band)[0]
+            return env_terms(ca, data, zs(band, plant), (env[0], env[1], env[2]), band)[0]
 
         def stab_rows(w: Any, norm: Any, c: int) -> tuple[Any, Any, Any]:
             b_m, b_s = syms["stab"][4 * c + 1], syms["stab"][4 * c + 3]
@@ -202,7 +193,7 @@ class NlpProblem:
 
         # without delay (continuous) Re z11, Re z22 do not depend on ω: one row each, before the slots
         head = ca.SX(0, 1) if self.delayed else ca.vertcat(*[r for c in range(ns) for r in stab_rows(ca.SX(1.0), 1, c)[:2]])
-        tail = self._noise(ca, g, syms["noise"]) if data.noise is not None else ca.SX(0, 1)
+        tail = noise_rows(ca, g, syms["noise"]) if data.noise is not None else ca.SX(0, 1)
         rest, rest_jac, rest_hess, n_rest = stability_pieces(ca, (y, par), chunk_rows, head, tail, at, n_omega)
         layout = band_layout(nb, ne, nc)
         pieces = Pieces(*objective_pieces(ca, (y, par, cc), chunk_err, layout, at, int(par.numel()), ne, nb, worst_metric),
@@ -238,7 +229,6 @@ class NlpProblem:
         # from a solution's primal and dual point with a small barrier
         lbfgs = {**base, **LOCAL_OPTIONS, "max_iter": min(int(base["max_iter"]), LBFGS_ITER)}
         self._local: dict[bool, Any] = {}
-        self._points: dict[tuple[float, ...], NlpResult] = {}
         self._build_local = lambda duals: ca.nlpsol(
             "synth_design_local", "ipopt", problem,
             {**local_opts, "ipopt": {**lbfgs, **(WARM_OPTIONS if duals else {})}})
@@ -251,78 +241,10 @@ class NlpProblem:
 
     # ----------------------------------------------------------------------------------------
 
-    @staticmethod
-    def _corner_terms(ca: Any, data: DesignData, z: tuple[tuple[Any, Any], ...], syms: dict[str, Any]) -> tuple[Any, Any, Any]:
-        """One corner's objective terms from its ``(z11, z12, z21, z22)`` on the band: the mean
-        weighted metric, the vector ``w_e² err`` (``ne·nb``; the epigraph rows of ``worst_case``)
-        and, for a feasible start of the epigraph variables, the worst weighted ``|ln r|``."""
-        band = syms["band"]
-        nb, ne = len(data.band), len(data.env)
-        total, worst = 0, 0
-        werr = []
-        for e in range(ne):
-            env = tuple(syms["env"][3 * e + i] for i in range(3))
-            err, lerr = NlpProblem._env_terms(ca, data, z, env, band)
-            w_e = syms["weight"][e]
-            werr.append(w_e ** 2 * err)
-            total = total + w_e * ca.sum1(err) / (nb * ne)
-            worst = ca.fmax(worst, ca.mmax(w_e * ca.sqrt(lerr)))
-        return total, ca.vertcat(*werr), worst
-
-    @staticmethod
-    def _env_terms(ca: Any, data: DesignData, z: tuple[tuple[Any, Any], ...], env: tuple[Any, Any, Any],
-                   band: Any) -> tuple[Any, Any]:
-        """The metric and ``|ln r|²`` at the ``band`` points against one environment ``(m, b, k)``."""
-        z11, z12, z21, z22 = z
-        m_e, b_e, k_e = env
-        ze = (b_e + 0 * band, m_e * band - k_e / band)
-        zt = add(z11, scale(-1.0, div(mul(z12, z21), add(z22, ze))))
-        r = div(zt, ze)
-        mag2 = r[0] * r[0] + r[1] * r[1]
-        lerr = (0.5 * ca.log(mag2)) ** 2 + ca.atan2(r[1], r[0]) ** 2
-        if data.metric in ("log", "worst_case"):
-            return lerr, lerr
-        if data.metric == "magnitude_db":
-            return (10.0 / math.log(10.0) * ca.log(mag2)) ** 2, lerr
-        return (r[0] - 1) ** 2 + r[1] ** 2, lerr
-
-    @staticmethod
-    def _noise(ca: Any, g: dict[str, Any], noise: Any) -> Any:
-        """``σ²/limit²`` of the master and slave commands (see :mod:`synth.model.noise`)."""
-        q_m, q_s, rate, limit = noise[0], noise[1], noise[2], noise[3]
-        theta, wq = noise_nodes()
-        t = ca.DM(np.tan(theta / 2.0))
-        wq = ca.DM(wq).T
-        w0 = g["w0"]
-        om = w0 / ca.tan(w0 / (2 * rate)) * t           # s_d = j·om
-        den = om * om + w0 * w0
-        v = (om * om * w0 / den, om * w0 * w0 / den)     # s_d w0/(s_d + w0)
-        acc = mul(v, v)
-        cpl = add(scale(g["b_c"], v), (g["k"] + 0 * om, 0 * om))
-        var_c = ca.mtimes(wq, cpl[0] ** 2 + cpl[1] ** 2)
-
-        def mean_sq(m_ff: Any, b_ff: Any) -> Any:
-            h = add(scale(m_ff, acc), scale(b_ff + g["b_c"], v), (g["k"] + 0 * om, 0 * om))
-            return ca.mtimes(wq, h[0] ** 2 + h[1] ** 2)
-
-        master = q_s ** 2 / 12 * mean_sq(g["m_m_ff"], g["b_m_ff"]) + q_m ** 2 / 12 * var_c
-        slave = q_m ** 2 / 12 * mean_sq(g["m_s_ff"], g["b_s_ff"]) + q_s ** 2 / 12 * var_c
-        return ca.vertcat(master, slave) / limit ** 2
-
     # ----------------------------------------------------------------------------------------
 
     def parameters(self, data: DesignData, omega: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The parameter vector for ``data`` and constraint frequencies ``omega`` (n_omega,).
-
-        Parameters
-        ----------
-        data : DesignData
-        omega : ndarray of float, shape (n_omega,)
-
-        Returns
-        -------
-        ndarray of float
-        """
+        """The parameter vector for ``data`` and constraint frequencies ``omega`` (any length)."""
         parts = {"lo": data.lo, "hi": data.hi, "fixed": data.fixed, "corners": data.corners.ravel(),
                  "stab": data.stab.ravel(),
                  "env": data.env.ravel(), "weight": data.weight, "band": data.band, "tau": [data.tau],
@@ -333,30 +255,7 @@ class NlpProblem:
 
     def solve(self, data: DesignData, start: NDArray[np.float64], omega: NDArray[np.float64],
               offset: float = SAFETY, warm: NlpResult | None = None, local: bool = False) -> NlpResult:
-        """Solve from the free-gain values ``start`` (shape (n_free,)) with constraint
-        frequencies ``omega`` (shape (n_omega,)); ``offset`` is the strict-interior distance
-        ``ε`` asked of the normalised 3c form (and of 3a/3b).  With ``warm`` (an earlier result
-        of this problem) IPOPT restarts from its primal point, epigraph variables included
-        (``start`` ignored).
-
-        Parameters
-        ----------
-        data : DesignData
-        start : ndarray of float, shape (n_free,)
-        omega : ndarray of float, shape (n_omega,)
-            Constraint frequencies, rad/s.
-        offset : float
-            Strict-interior distance of the normalised constraints.
-        warm : NlpResult, optional
-        local : bool
-            A local re-solve near a known design: IPOPT with an L-BFGS Hessian, restarted from
-            ``warm``'s primal and dual point when it has them; after :data:`LBFGS_ITER`
-            iterations without a solution the exact-Hessian solver continues.
-
-        Returns
-        -------
-        NlpResult
-        """
+        """:meth:`NlpProblem.solve` on this solver; ``omega`` is padded to its ``n_omega`` slots."""
         t0 = time.perf_counter()
         par = self.parameters(data, omega)
         y0 = data.to_unit(start)
@@ -403,6 +302,120 @@ class NlpProblem:
                          np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel(),
                          np.asarray(omega, dtype=float), par)
 
+    def _eps_start(self, data: DesignData, y0: NDArray[np.float64], par: NDArray[np.float64]) -> NDArray[np.float64]:
+        if self.n_eps == 0:
+            return np.zeros(0)
+        vals = np.asarray(self.corner_fn(y0, par)).ravel()
+        nc = len(data.corners)
+        worst, mean = vals[:nc], vals[nc:]
+        out = []
+        per = worst if data.metric == "worst_case" else mean
+        if data.metric == "worst_case":
+            out += list(worst * (1 + 1e-6))
+        if nc > 1 and data.robust == "worst":
+            out.append(float(np.max(per)) * (1 + 1e-6))
+        return np.array(out, dtype=float)
+
+
+class NlpProblem:
+    """The compiled IPOPT problem for one structure, for constraint samples of up to ``n_omega``
+    frequencies.
+
+    A sample shorter than the compiled slots is padded by repeating its highest frequency, and
+    each padding slot costs IPOPT a row (three with a delay or a sampled loop) like a real one:
+    the first solver is compiled for ``first`` slots, the initial grid with a little room, and
+    one for all ``n_omega`` slots only when a sample outgrows it (the exchange with the checker
+    adds frequencies).  On the shipped sweep this cut the solves' CPU by a sixth against always
+    compiling ``n_omega`` slots (grid + :data:`~synth.optimize.data.EXTRA_SLOTS`), with every
+    objective equal or better.
+
+    Parameters
+    ----------
+    data : DesignData
+        Fixes the structure (free gains, counts, metric, robust aggregation, noise).
+    n_omega : int
+        Constraint-frequency slots at most (rounded up to whole chunks).
+    ipopt : dict, optional
+        Extra IPOPT options (defaults: ``tol`` 1e-9, ``mu_init`` 1e-4 so that a start near
+        the constraint boundary is not pushed far into the interior first).
+    first : int, optional
+        Slots of the first compiled solver (default: ``n_omega``).
+    """
+
+    def __init__(self, data: DesignData, n_omega: int, ipopt: dict[str, Any] | None = None,
+                 first: int | None = None) -> None:
+        self.n_omega = slots(n_omega)
+        self._ipopt = ipopt
+        size = self.n_omega if first is None else min(slots(first), self.n_omega)
+        self._solvers = [_Compiled(data, size, ipopt)]
+        self._points: dict[tuple[float, ...], NlpResult] = {}
+
+    # what the first compiled solver says of the structure (the tests read its graph)
+    problem = property(lambda self: self._solvers[0].problem)
+    solver = property(lambda self: self._solvers[0].solver)
+    n_free = property(lambda self: self._solvers[0].n_free)
+    n_eps = property(lambda self: self._solvers[0].n_eps)
+    _n = property(lambda self: self._solvers[0]._n)
+
+    @property
+    def slot_counts(self) -> tuple[int, ...]:
+        """Slots of each solver compiled so far (the first, then the full one)."""
+        return tuple(c.n_omega for c in self._solvers)
+
+    def parameters(self, data: DesignData, omega: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The parameter vector for ``data`` and the (padded) constraint frequencies ``omega``.
+
+        Parameters
+        ----------
+        data : DesignData
+        omega : ndarray of float, shape (n,)
+
+        Returns
+        -------
+        ndarray of float
+        """
+        return self._solvers[0].parameters(data, omega)
+
+    def solve(self, data: DesignData, start: NDArray[np.float64], omega: NDArray[np.float64],
+              offset: float = SAFETY, warm: NlpResult | None = None, local: bool = False) -> NlpResult:
+        """Solve from the free-gain values ``start`` (shape (n_free,)) with constraint
+        frequencies ``omega`` (sorted, at most ``n_omega``; a repeated highest frequency is
+        padding) on the smallest compiled solver that holds them.  ``offset`` is the
+        strict-interior distance ``ε`` asked of the normalised 3c form (and of 3a/3b).  With
+        ``warm`` (an earlier result of this problem) IPOPT restarts from its primal point,
+        epigraph variables included (``start`` ignored), and with ``local`` from its duals too
+        when it was solved on the same solver.
+
+        Parameters
+        ----------
+        data : DesignData
+        start : ndarray of float, shape (n_free,)
+        omega : ndarray of float, shape (n,), n <= n_omega
+            Constraint frequencies, rad/s.
+        offset : float
+            Strict-interior distance of the normalised constraints.
+        warm : NlpResult, optional
+        local : bool
+            A local re-solve near a known design: IPOPT with an L-BFGS Hessian, restarted from
+            ``warm``'s primal and dual point when it has them; after :data:`LBFGS_ITER`
+            iterations without a solution the exact-Hessian solver continues.
+
+        Returns
+        -------
+        NlpResult
+            Its ``omega`` and ``parameters`` are those of the sample padded to ``n_omega``,
+            whichever solver ran.
+        """
+        w = padded(omega, self.n_omega)
+        n = len(w) - int(np.count_nonzero(w == w[-1])) + 1      # the distinct frequencies
+        fit = [c for c in self._solvers if c.n_omega >= n]
+        if not fit:
+            fit = [_Compiled(data, self.n_omega, self._ipopt)]
+            self._solvers.append(fit[0])
+        r = fit[0].solve(data, start, padded(w[:n], fit[0].n_omega), offset, warm, local)
+        return r if r.omega is None else dataclasses.replace(r, omega=w, parameters=self.parameters(data, w))
+
+
     def remember(self, result: NlpResult) -> None:
         """Keep ``result`` (a solve whose gains were certified) as the IPOPT point of its gains,
         for :meth:`recall` (the last :data:`REMEMBERED` of them).
@@ -431,17 +444,3 @@ class NlpProblem:
         NlpResult or None
         """
         return self._points.get(tuple(float(x) for x in gains))
-
-    def _eps_start(self, data: DesignData, y0: NDArray[np.float64], par: NDArray[np.float64]) -> NDArray[np.float64]:
-        if self.n_eps == 0:
-            return np.zeros(0)
-        vals = np.asarray(self.corner_fn(y0, par)).ravel()
-        nc = len(data.corners)
-        worst, mean = vals[:nc], vals[nc:]
-        out = []
-        per = worst if data.metric == "worst_case" else mean
-        if data.metric == "worst_case":
-            out += list(worst * (1 + 1e-6))
-        if nc > 1 and data.robust == "worst":
-            out.append(float(np.max(per)) * (1 + 1e-6))
-        return np.array(out, dtype=float)

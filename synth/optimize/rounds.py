@@ -188,7 +188,7 @@ def exchange(data: DesignData, nlp: NlpProblem, box: list[Plant], ctrl: Controll
     return None, MAX_ROUNDS, v, w
 
 
-def compiled_nlp(cache: dict[Any, Any], data: DesignData, size: int) -> NlpProblem:
+def compiled_nlp(cache: dict[Any, Any], data: DesignData, size: int, first: int | None = None) -> NlpProblem:
     """The compiled problem of ``data``'s structure with at least ``size`` constraint slots.
 
     A problem compiled for more slots serves a grid that leaves it at least half of
@@ -203,6 +203,8 @@ def compiled_nlp(cache: dict[Any, Any], data: DesignData, size: int) -> NlpProbl
     data : DesignData
     size : int
         Constraint slots wanted (the grid plus ``EXTRA_SLOTS``).
+    first : int, optional
+        Slots of the first solver a new problem compiles (:class:`~synth.optimize.nlp.NlpProblem`).
 
     Returns
     -------
@@ -220,7 +222,7 @@ def compiled_nlp(cache: dict[Any, Any], data: DesignData, size: int) -> NlpProbl
             and _same_shape(k[1], shape) and size - EXTRA_SLOTS // 2 <= v.n_omega <= size + EXTRA_SLOTS]
     if fits:
         return min(fits, key=lambda v: v.n_omega)
-    cache[key] = NlpProblem(data, size)
+    cache[key] = NlpProblem(data, size, first=first)
     return cache[key]
 
 

@@ -65,7 +65,7 @@ from synth.files import jsonable
 from synth.model.twoport import Gains, Plant, plants
 from synth.optimize.candidates import Candidate, binding_corner, candidate, free_values, gains_of, noise_ok, vector_of
 from synth.optimize.corners import active_corners, covers, with_corners
-from synth.optimize.data import EXTRA_SLOTS, DesignData, constraint_grid, design_data
+from synth.optimize.data import EXTRA_SLOTS, FIRST_SLOTS, DesignData, constraint_grid, design_data
 from synth.optimize.dense import dense_violations, explain_infeasible
 from synth.optimize.rounds import BEST_RTOL, compiled_nlp, exchange, multistart
 from synth.optimize.starts import lazy_starts
@@ -351,7 +351,8 @@ def compile_joint(joint: Joint, cache: dict[Any, Any], data: DesignData | None =
         Its ``n_omega`` is the slot count the solves pad to.
     """
     data = design_data(joint) if data is None else data
-    return compiled_nlp(cache, data, len(constraint_grid(data)) + EXTRA_SLOTS)
+    n = len(constraint_grid(data))
+    return compiled_nlp(cache, data, n + EXTRA_SLOTS, first=n + FIRST_SLOTS)
 
 
 def _inert_w0_stated(joint: Joint, data: DesignData, box: list[Plant], ctrl: Controller, g: Gains, j: float,

@@ -35,7 +35,7 @@ def test_casadi_interrupt_statuses_map_to_interrupted() -> None:
 
 
 def test_nlp_raises_keyboardinterrupt_when_casadi_reports_the_interrupt() -> None:
-    """CasADi swallows the KeyboardInterrupt inside IPOPT and returns a status; the NLP re-raises it."""
+    """CasADi swallows the KeyboardInterrupt inside IPOPT and returns a status; the compiled NLP re-raises it."""
     import numpy as np
     from types import SimpleNamespace
 
@@ -54,6 +54,6 @@ def test_nlp_raises_keyboardinterrupt_when_casadi_reports_the_interrupt() -> Non
                            gains_vector=lambda v: np.asarray(v, float))
     for status in ("NonIpopt_Exception_Thrown", "User_Requested_Stop"):
         with pytest.raises(KeyboardInterrupt):
-            nlp.NlpProblem.solve(fake_problem(status), data, np.zeros(2), np.ones(3))
-    done = nlp.NlpProblem.solve(fake_problem("Solve_Succeeded"), data, np.zeros(2), np.ones(3))
+            nlp._Compiled.solve(fake_problem(status), data, np.zeros(2), np.ones(3))
+    done = nlp._Compiled.solve(fake_problem("Solve_Succeeded"), data, np.zeros(2), np.ones(3))
     assert done.status is Status.OPTIMAL and done.return_status == "Solve_Succeeded"

@@ -18,7 +18,7 @@ def built(monkeypatch: pytest.MonkeyPatch) -> list[int]:
     """NlpProblem replaced by a stub that records the slot counts it is built for."""
     sizes: list[int] = []
 
-    def stub(data: object, size: int) -> SimpleNamespace:
+    def stub(data: object, size: int, first: int | None = None) -> SimpleNamespace:
         sizes.append(size)
         return SimpleNamespace(n_omega=size)
 
@@ -44,3 +44,29 @@ def test_another_structure_is_not_reused(built: list[int]) -> None:
     b = compiled_nlp(cache, design_data(problem_joints("davinci_psm", ["robot.uncertainty.damping=0",
                                                                          "robot.uncertainty.mass=0"])[0]), 174)
     assert a is not b and built == [174, 174]
+
+
+def test_the_first_solver_holds_the_grid_and_a_longer_sample_moves_to_all_the_slots() -> None:
+    """NlpProblem compiles its first solver for the grid plus FIRST_SLOTS; a sample longer than
+    that is solved on a second solver of all n_omega slots, to the same design as a problem
+    compiled for all the slots alone (its padding only repeats the highest frequency)."""
+    import numpy as np
+
+    from synth.optimize.data import FIRST_SLOTS, constraint_grid, padded
+    from synth.optimize.nlp_chunks import SLOT_CHUNK, slots
+
+    data = design_data(problem_joints("davinci_psm")[0])
+    w = constraint_grid(data)
+    nlp = nlpmod.NlpProblem(data, len(w) + EXTRA_SLOTS, first=len(w) + FIRST_SLOTS)
+    assert nlp.slot_counts == (slots(len(w) + FIRST_SLOTS),)
+    start = np.array([1000.0, 100.0, 0.0])
+    r = nlp.solve(data, start, padded(w, nlp.n_omega))
+    assert nlp.slot_counts == (slots(len(w) + FIRST_SLOTS),) and len(r.omega) == nlp.n_omega
+    mid = np.sqrt(w[:-1] * w[1:])                                                  # between the grid's points
+    longer = np.union1d(w, mid[: nlp.slot_counts[0] - len(w) + 1])                 # one more than fits
+    assert nlp.slot_counts[0] < len(longer) <= nlp.n_omega
+    a = nlp.solve(data, start, padded(longer, nlp.n_omega))
+    assert nlp.slot_counts == (slots(len(w) + FIRST_SLOTS), nlp.n_omega) and nlp.n_omega % SLOT_CHUNK == 0
+    b = nlpmod.NlpProblem(data, len(w) + EXTRA_SLOTS).solve(data, start, padded(longer, nlp.n_omega))
+    assert a.status.has_solution and np.allclose(a.gains, b.gains, rtol=1e-9, atol=0)
+    assert np.array_equal(a.parameters, b.parameters)
