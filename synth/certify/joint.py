@@ -95,8 +95,13 @@ def certify_design(plants: list[Plant], gains: Gains, controller: Controller, ex
         ``w0`` outside ``(0, π·rate_hz)`` for a sampled loop.
     """
     ctrl = controller_of(gains, controller, extra_delay_samples)
-    if ctrl is None:
-        return certify_box(plants, gains, 0.0)
+    if ctrl is None:   # one corner per damping pair (and sign of the masses, which conditions 1-2 read)
+        firsts = list({(p.b_m, p.b_s, p.m_m >= 0, p.m_s >= 0): p for p in reversed(plants)}.values())[::-1]
+        verdict = certify_box(firsts, gains, 0.0)
+        if len(plants) > 1 and len(firsts) == 1:
+            p = firsts[0]
+            verdict = replace(verdict, corner={"m_m": p.m_m, "b_m": p.b_m, "m_s": p.m_s, "b_s": p.b_s})
+        return verdict
     pairs = damping_corners(plants)
     verdict = certify_sampled_box(ctrl, pairs)
     if verdict.corner is not None or len(plants) > 1:

@@ -47,3 +47,26 @@ def test_b_c_design_filtered_and_backward_difference_dampers() -> None:
 
 
 K_BC_HALF = 1234.7 * 1e-3 / 2          # kT/2 of the b_c design at 1 kHz
+
+
+def test_a_continuous_box_is_certified_once_per_damping_pair_to_the_same_verdict() -> None:
+    """The arm masses do not enter η, so certify_design certifies a continuous box once per
+    (b_m, b_s) pair (and sign of the masses, which conditions 1-2 read): its verdict equals
+    certify_box over all the corners, field for field, stable or not, binding corner named."""
+    import random
+
+    box = [Plant(m_m=m_m, b_m=b_m, m_s=m_s, b_s=b_s) for m_m in (0.18, 0.22) for b_m in (4.0, 6.0)
+           for m_s in (0.9, 1.1) for b_s in (20.0, 30.0)]
+    c = load_problem(REPO / "bench" / "four_gain_continuous.yaml").joints[0].controller
+    assert c.rate_hz is None
+    rng = random.Random(7)
+    seen = set()
+    for _ in range(200):
+        g = Gains(k=rng.uniform(10, 5000), w0=rng.uniform(5, 500), m_s_ff=rng.uniform(0, 1.5),
+                  b_s_ff=rng.uniform(-20, 20), b_c=rng.choice([0.0, rng.uniform(0, 3)]))
+        for plants in (box, box[:2], [box[0], dataclasses.replace(box[0], m_m=0.3)],
+                       [dataclasses.replace(box[0], m_m=-0.1), box[0]]):
+            v = certify_design(plants, g, c)
+            assert v == certify_box(plants, g, 0.0)
+            seen.add(v.absolutely_stable)
+    assert seen == {True, False}
