@@ -70,17 +70,18 @@ def _gc_on() -> Iterator[None]:
 
 def _figure_paths(result: Path) -> None:
     """The figures of one joint drawn the old way, the cheap way, and the cheap way on two processes."""
+    from synth import forked
     from synth.report import canvas, content, figures, parallel
 
     joint = content.build(result).joints[0]
     figures.render(joint)   # warm: fonts, mathtext
-    png, quiet, par, cpus, idle = canvas.png, canvas.quiet_gc, parallel.PARALLEL, parallel._cpus, parallel._idle_cpu
+    png, quiet, par, cpus, idle = canvas.png, canvas.quiet_gc, parallel.PARALLEL, forked.cpus, forked.idle_cpu
     ways = {"matplotlib savefig, GC on (before; baseline)": (_savefig, _gc_on, False),
             "synth.report.canvas.png, serial": (png, quiet, False),
             "canvas.png, a forked child draws about half": (png, quiet, True)}
     rows = {}
     try:
-        parallel._cpus, parallel._idle_cpu = (lambda: 2), (lambda: True)
+        forked.cpus, forked.idle_cpu = (lambda: 2), (lambda: True)   # fork whatever the load
         for label, (draw, gc_ctx, fork) in ways.items():
             canvas.png, canvas.quiet_gc, parallel.PARALLEL = draw, gc_ctx, fork
             runs = []
@@ -92,7 +93,7 @@ def _figure_paths(result: Path) -> None:
                              - t0.user - t0.system - t0.children_user - t0.children_system))
             rows[label] = (statistics.median(r[0] for r in runs), statistics.median(r[1] for r in runs), len(figs))
     finally:
-        canvas.png, canvas.quiet_gc, parallel.PARALLEL, parallel._cpus, parallel._idle_cpu = png, quiet, par, cpus, idle
+        canvas.png, canvas.quiet_gc, parallel.PARALLEL, forked.cpus, forked.idle_cpu = png, quiet, par, cpus, idle
     base = next(iter(rows.values()))
     print(f"figures of one joint (davinci_psm), median of 3; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores:")
     for label, (w, c, n) in rows.items():

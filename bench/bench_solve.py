@@ -100,7 +100,9 @@ def main() -> None:
           f"force on {sum(r[4] for r in rows)}/{len(rows)} joints")
     four = next(r for r in rows if r[0] == "four_gain_continuous")
     print(f"4-gain continuous problem (issue 12): cold {four[1]:.3f} s = {four[3]:.1f}x the ordered brute force "
-          f"(goal >= 60x at equal or better objective: {'met' if four[3] >= 60 and four[4] else 'not met'})")
+          f"(goal >= 60x at equal or better objective: {'met' if four[3] >= 60 and four[4] else 'not met'}); "
+          f"warm {four[2]:.3f} s, warm-started {four[5]:.3f} s (goal <= 0.15 s: "
+          f"{'met' if max(four[2], four[5]) <= 0.15 else 'not met'})")
 
 
 if __name__ == "__main__":
