@@ -51,40 +51,15 @@ from synth.optimize.status import Status
 from synth.spec.problem import GAIN_NAMES
 from synth.optimize.data import SAFETY, DesignData, normaliser, padded
 from synth.optimize.nlp_chunks import Pieces, band_layout, objective_pieces, slots, stability_pieces
+from synth.optimize.nlp_duals import carried, slot_rows
+from synth.optimize.nlp_options import LBFGS_ITER, LOCAL_OPTIONS, WARM_OPTIONS
 from synth.optimize.nlp_hessian import epigraph, grad_f, hess_lag, jac_g
 from synth.optimize.nlp_terms import corner_terms, env_terms, noise_rows
 
 __all__ = ["LBFGS_ITER", "LOCAL_OPTIONS", "REMEMBERED", "WARM_OPTIONS", "EXPAND_CORNERS", "map_status", "NlpResult", "NlpProblem"]
 
-LBFGS_ITER = 100
-"""Iterations of a local solve (``NlpProblem.solve(local=True)``) before the exact-Hessian solver
-takes over from its last iterate.
-
-A local solve re-solves a slightly changed problem from a known design (the sensitivity
-re-solves).  There IPOPT's L-BFGS approximation, restarted from the design's primal and dual
-point, needs a third of the exact Hessian's iterations, each cheaper: the problem has 1–5
-variables but hundreds of constraint rows and 16 corners of objective terms, and its
-non-convexity makes the exact Hessian need inertia corrections from the very optimum.  The
-global search keeps the exact Hessian: from its screen starts L-BFGS lands on worse local optima
-(davinci_psm_3dof, +2 %) and stalls where the objective is flat along a gain.
-
-A hand-over restarts IPOPT's barrier from that iterate, so it is left for real stalls: on
-problems/sweep_damping.yaml, whose neighbouring points differ by a factor 2 in a damping, 30
-iterations handed over on points that L-BFGS would have finished (923 IPOPT iterations in all;
-100: 804, the same rows within 1.4e-7, the solves ~7 % less CPU); the sensitivity re-solves of
-the shipped and bench problems took the same iterations either way."""
-
-LOCAL_OPTIONS = {"hessian_approximation": "limited-memory", "acceptable_tol": 1e-5, "acceptable_iter": 3}
-"""IPOPT options of a local solve.  L-BFGS stalls with the dual infeasibility just above 1e-6 in
-the objective's flat directions once the objective has settled (to ~1e-7 relative): a local
-answer is accepted at 1e-5 for 3 iterations."""
-
 REMEMBERED = 64
 """IPOPT points of certified designs an :class:`NlpProblem` keeps for warm re-solves."""
-
-WARM_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound_push": 1e-6,
-                "warm_start_slack_bound_push": 1e-6, "warm_start_mult_bound_push": 1e-6}
-"""IPOPT options of a solve restarted from an earlier solution's primal and dual point."""
 
 EXPAND_CORNERS = 0
 """Up to this many robot corners the NLP is expanded to one SX graph with CasADi's own
@@ -210,6 +185,8 @@ class _Compiled:
         epi_cons, goal = epigraph(ca, data, totals, werrs, eps)
         gvec = ca.vertcat(rest(ym, pm), *epi_cons)
         self._n = {"stab": n_stab, "noise": n_noise, "epi": int(gvec.numel()) - n_stab - n_noise}
+        self.n_g = int(gvec.numel())
+        self.slot_rows = slot_rows(n_omega, (3 if self.delayed else 1) * ns, int(head.numel()))
         xvar = ca.vertcat(ym, eps)
         self.n_free, self.n_eps = nf, int(eps.numel())
         base = {"print_level": 0, "sb": "yes", "max_iter": 300, "tol": 1e-9, "acceptable_tol": 1e-6,
@@ -229,6 +206,9 @@ class _Compiled:
         # from a solution's primal and dual point with a small barrier
         lbfgs = {**base, **LOCAL_OPTIONS, "max_iter": min(int(base["max_iter"]), LBFGS_ITER)}
         self._local: dict[bool, Any] = {}
+        self._restart: Any = None      # the exact-Hessian solver restarted from a primal and dual point
+        self._build_restart = lambda: ca.nlpsol("synth_design_restart", "ipopt", problem,
+                                                {**opts, "ipopt": {**base, **WARM_OPTIONS}})
         self._build_local = lambda duals: ca.nlpsol(
             "synth_design_local", "ipopt", problem,
             {**local_opts, "ipopt": {**lbfgs, **(WARM_OPTIONS if duals else {})}})
@@ -238,8 +218,6 @@ class _Compiled:
                                          [ca.vertcat(ca.transpose(worst_c), ca.transpose(mean_c))])
         else:
             self.corner_fn = None
-
-    # ----------------------------------------------------------------------------------------
 
     # ----------------------------------------------------------------------------------------
 
@@ -254,8 +232,10 @@ class _Compiled:
         return np.concatenate([np.asarray(parts[k], dtype=float).ravel() for k in self._order])
 
     def solve(self, data: DesignData, start: NDArray[np.float64], omega: NDArray[np.float64],
-              offset: float = SAFETY, warm: NlpResult | None = None, local: bool = False) -> NlpResult:
-        """:meth:`NlpProblem.solve` on this solver; ``omega`` is padded to its ``n_omega`` slots."""
+              offset: float = SAFETY, warm: NlpResult | None = None, local: bool = False,
+              duals: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None) -> NlpResult:
+        """:meth:`NlpProblem.solve` on this solver; ``omega`` is padded to its ``n_omega`` slots;
+        ``duals`` (``lam_x``, ``lam_g`` in this solver's rows) restart the exact-Hessian solver."""
         t0 = time.perf_counter()
         par = self.parameters(data, omega)
         y0 = data.to_unit(start)
@@ -270,6 +250,11 @@ class _Compiled:
             x0 = warm.primal if warm is not None and warm.primal is not None else np.concatenate([y0, eps0])
             bounds = {"p": par, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
             solver = self.solver
+            if duals is not None and not local:
+                if self._restart is None:
+                    self._restart = self._build_restart()
+                solver = self._restart
+                bounds.update(lam_x0=duals[0], lam_g0=duals[1])
             if local:
                 duals = (warm is not None and warm.lam_x is not None and warm.lam_g is not None
                          and len(warm.lam_g) == len(lbg) and len(warm.lam_x) == len(lbx))
@@ -357,6 +342,16 @@ class NlpProblem:
     n_eps = property(lambda self: self._solvers[0].n_eps)
     _n = property(lambda self: self._solvers[0]._n)
 
+    def _duals(self, warm: NlpResult, to: _Compiled, w_to: NDArray[np.float64]
+               ) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+        """``warm``'s multipliers in the rows of solver ``to`` at its frequencies ``w_to`` (or None)."""
+        old = None if warm.lam_g is None else next((c for c in self._solvers if c.n_g == len(warm.lam_g)), None)
+        if old is None or warm.lam_x is None or warm.omega is None:
+            return None
+        w = warm.omega
+        w_old = padded(w[: len(w) - int(np.count_nonzero(w == w[-1])) + 1], old.n_omega)
+        return warm.lam_x, carried(warm.lam_g, old.slot_rows, w_old, to.slot_rows, w_to, to.n_g)
+
     @property
     def slot_counts(self) -> tuple[int, ...]:
         """Slots of each solver compiled so far (the first, then the full one)."""
@@ -412,7 +407,9 @@ class NlpProblem:
         if not fit:
             fit = [_Compiled(data, self.n_omega, self._ipopt)]
             self._solvers.append(fit[0])
-        r = fit[0].solve(data, start, padded(w[:n], fit[0].n_omega), offset, warm, local)
+        w_run = padded(w[:n], fit[0].n_omega)
+        duals = None if local or warm is None else self._duals(warm, fit[0], w_run)
+        r = fit[0].solve(data, start, w_run, offset, warm, local, duals)
         return r if r.omega is None else dataclasses.replace(r, omega=w, parameters=self.parameters(data, w))
 
 
