@@ -17,14 +17,14 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from synth.certify.checker import certify_box
-from synth.certify.sampled import certify_sampled_box
+from synth.certify.checker import certify, certify_box
+from synth.certify.sampled import certify_sampled_box, certify_sampled_corners
 from synth.certify.verdict import Verdict
 from synth.model.controller import DiscreteController
-from synth.model.twoport import Gains, Plant
+from synth.model.twoport import Gains, Plant, TwoPort
 from synth.spec.problem import Controller
 
-__all__ = ["controller_of", "certify_design", "damping_corners"]
+__all__ = ["controller_of", "certify_corners", "certify_design", "damping_corners"]
 
 
 def controller_of(gains: Gains, controller: Controller, extra_delay_samples: int = 0) -> DiscreteController | None:
@@ -109,3 +109,28 @@ def certify_design(plants: list[Plant], gains: Gains, controller: Controller, ex
         plant = next(p for p in plants if (p.b_m, p.b_s) == (b_m, b_s))
         verdict = replace(verdict, corner={"m_m": plant.m_m, "b_m": plant.b_m, "m_s": plant.m_s, "b_s": plant.b_s})
     return verdict
+
+
+def certify_corners(plants: list[Plant], gains: Gains, controller: Controller) -> list[tuple[Plant, Verdict]]:
+    """The verdict of each distinct damping pair of a robot box, with the first plant that has it
+    (the arm masses do not enter η): what :func:`certify_design` gives each such plant alone,
+    with the controller built once.
+
+    Parameters
+    ----------
+    plants : list of Plant
+        The vertices of the robot box.
+    gains : Gains
+    controller : Controller
+
+    Returns
+    -------
+    list of (Plant, Verdict)
+        In the order the pairs first appear in ``plants``.
+    """
+    firsts = list({(p.b_m, p.b_s): p for p in reversed(plants)}.values())[::-1]
+    ctrl = controller_of(gains, controller)
+    if ctrl is None:
+        return [(p, certify(TwoPort(p, gains, 0.0))) for p in firsts]
+    return list(zip(firsts, certify_sampled_corners(ctrl, [(p.b_m, p.b_s) for p in firsts])))
+

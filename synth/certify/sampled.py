@@ -37,7 +37,7 @@ from synth.certify.sampled_polys import ControllerPolys, build_polys, controller
 
 Real = NDArray[np.float64]
 
-__all__ = ["CERTIFICATE_CLASS", "certify_sampled", "certify_sampled_box", "sampled_margins", "dense_theta_min"]
+__all__ = ["certify_sampled_corners", "CERTIFICATE_CLASS", "certify_sampled", "certify_sampled_box", "sampled_margins", "dense_theta_min"]
 
 CERTIFICATE_CLASS = SAMPLED_CLASS
 """What the ``exact`` certificate of this module proves (the integrator adds it to Verdict)."""
@@ -284,6 +284,26 @@ def _certify(ctrl: DiscreteController, b_m: float, b_s: float,
                    conditions=(poles, *verdict.conditions))
 
 
+def certify_sampled_corners(ctrl: DiscreteController, dampings: list[tuple[float, float]]) -> list[Verdict]:
+    """The verdict of each ``(b_m, b_s)`` pair (N·s/m), in order, the controller's own terms
+    computed once.
+
+    Parameters
+    ----------
+    ctrl : DiscreteController
+    dampings : list of (float, float)
+        At least one pair.
+
+    Returns
+    -------
+    list of Verdict
+    """
+    if not dampings:
+        raise ValueError("dampings must list at least one (b_m, b_s) pair")
+    shared = _shared(ctrl)
+    return [_certify(ctrl, bm, bs, shared) for bm, bs in dampings]
+
+
 def certify_sampled_box(ctrl: DiscreteController, dampings: list[tuple[float, float]]) -> Verdict:
     """Worst corner over ``(b_m, b_s)`` pairs (N·s/m): unstable if any corner is, else the smallest μ.
 
@@ -296,10 +316,7 @@ def certify_sampled_box(ctrl: DiscreteController, dampings: list[tuple[float, fl
     dampings : list of (float, float)
         The ``(b_m, b_s)`` corners, N·s/m; at least one.
     """
-    if not dampings:
-        raise ValueError("dampings must list at least one (b_m, b_s) pair")
-    shared = _shared(ctrl)
-    verdicts = [(_certify(ctrl, bm, bs, shared), (bm, bs)) for bm, bs in dampings]
+    verdicts = list(zip(certify_sampled_corners(ctrl, dampings), dampings))
     worst, (bm, bs) = min(verdicts, key=lambda vc: (vc[0].absolutely_stable, vc[0].margin))
     if len(dampings) > 1:
         worst = replace(worst, corner={"b_m": float(bm), "b_s": float(bs)})

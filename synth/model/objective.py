@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 from synth.model.twoport import Gains, Plant, TwoPort, band_omega, environment_impedance
 from synth.spec.problem import Joint
 
-__all__ = ["METRICS", "ratio", "metric_values", "metric_values_parts", "metric_value", "objective", "errors_db_deg"]
+__all__ = ["METRICS", "ratio", "corner_objectives", "metric_values", "metric_values_parts", "metric_value", "objective", "errors_db_deg"]
 
 METRICS = ("log", "magnitude_db", "relative", "worst_case")
 
@@ -50,10 +50,14 @@ def ratio(joint: Joint, gains: Gains, plant: Plant) -> NDArray[np.complex128]:
     -------
     ndarray of complex, shape (points, n_env)
     """
-    w = band_omega(joint)
-    s = 1j * w
-    z_e = environment_impedance(s, joint.environments)  # type: ignore[arg-type]
+    s, z_e = _band(joint)
     return TwoPort(plant, gains, joint.controller.tau).z_t(s, z_e) / z_e
+
+
+def _band(joint: Joint) -> tuple[NDArray[np.complex128], NDArray[np.complex128]]:
+    """``s = jω`` over the band, shape (points,), and every environment's ``z_e(s)``, shape (points, n_env)."""
+    s = 1j * band_omega(joint)
+    return s, environment_impedance(s, joint.environments)  # type: ignore[arg-type]
 
 
 def metric_values(r: NDArray[np.complex128], metric: str, weights: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -172,12 +176,32 @@ def objective(joint: Joint, gains: Gains, plants: list[Plant] | None = None, met
     """
     from synth.model.twoport import nominal_plant
 
-    obj = joint.objective
-    metric = metric or obj.metric  # type: ignore[union-attr]
-    plants = plants or [nominal_plant(joint)]
+    values = corner_objectives(joint, gains, plants or [nominal_plant(joint)], metric)
+    return float(max(values) if joint.objective.robust == "worst" else np.mean(values))  # type: ignore[union-attr]
+
+
+def corner_objectives(joint: Joint, gains: Gains, plants: list[Plant], metric: str | None = None) -> NDArray[np.float64]:
+    """The joint's metric for ``gains`` at each plant of ``plants`` (what :func:`objective`
+    aggregates), the band and the environments' impedances evaluated once.
+
+    Parameters
+    ----------
+    joint : Joint
+    gains : Gains
+    plants : list of Plant
+        Corners of the robot box.
+    metric : str, optional
+        Override ``objective.metric``.
+
+    Returns
+    -------
+    ndarray of float, shape (len(plants),)
+    """
+    metric = metric or joint.objective.metric  # type: ignore[union-attr]
     weights = np.array([e.weight for e in joint.environments])  # type: ignore[union-attr]
-    values = [metric_value(ratio(joint, gains, p), metric, weights) for p in plants]
-    return float(max(values) if obj.robust == "worst" else np.mean(values))  # type: ignore[union-attr]
+    s, z_e = _band(joint)
+    tau = joint.controller.tau
+    return np.array([metric_value(TwoPort(p, gains, tau).z_t(s, z_e) / z_e, metric, weights) for p in plants])
 
 
 def errors_db_deg(joint: Joint, gains: Gains, plant: Plant) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

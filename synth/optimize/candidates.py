@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from synth.certify.joint import certify_design
+from synth.certify.joint import certify_corners
 from synth.certify.verdict import Verdict
 from synth.files import jsonable
 from synth.model.twoport import Gains, Plant
@@ -224,12 +224,7 @@ def binding_corner(box: list[Plant], g: Gains, ctrl: Controller) -> dict[str, fl
         ``{m_m, b_m, m_s, b_s, min_eta, frequency_rad_s}``.
     """
     best: tuple[float, Plant, Verdict] | None = None
-    seen: set[tuple[float, float]] = set()
-    for p in box:
-        if (p.b_m, p.b_s) in seen:   # the arm masses do not enter η (docs/theory.md §1, §2b): the same verdict
-            continue
-        seen.add((p.b_m, p.b_s))
-        v = certify_design([p], g, ctrl)
+    for p, v in certify_corners(box, g, ctrl):   # the arm masses do not enter η (docs/theory.md §1, §2b)
         score = v.min_eta if v.worst_frequency_rad_s > 0 and math.isfinite(v.min_eta) else math.inf
         if best is None or score < best[0]:
             best = (score, p, v)

@@ -25,7 +25,7 @@ from typing import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from synth.model.objective import objective
+from synth.model.objective import corner_objectives
 from synth.model.twoport import Gains, Plant
 from synth.optimize.data import DesignData
 from synth.spec.problem import Joint
@@ -65,7 +65,7 @@ def active_corners(joint: Joint, data: DesignData, box: list[Plant], designs: Se
         return None
     rank = np.full(len(box), len(box), dtype=int)
     for g in designs:
-        values = np.array([objective(joint, g, [p]) for p in box])
+        values = corner_objectives(joint, g, box)
         order = np.lexsort((np.arange(len(box)), -values))          # worst first
         rank = np.minimum(rank, np.argsort(order))
     chosen = np.lexsort((np.arange(len(box)), rank))[:size]
@@ -103,5 +103,5 @@ def covers(joint: Joint, box: list[Plant], idx: NDArray[np.intp], gains: Gains, 
     -------
     bool
     """
-    inside = objective(joint, gains, [box[i] for i in idx])
-    return objective(joint, gains, box) <= inside * (1.0 + rtol) + 1e-15
+    values = corner_objectives(joint, gains, box)
+    return float(values.max()) <= float(values[idx].max()) * (1.0 + rtol) + 1e-15

@@ -70,3 +70,20 @@ def test_a_continuous_box_is_certified_once_per_damping_pair_to_the_same_verdict
             assert v == certify_box(plants, g, 0.0)
             seen.add(v.absolutely_stable)
     assert seen == {True, False}
+
+
+def test_certify_corners_is_certify_design_of_each_damping_pair_alone() -> None:
+    """One verdict per distinct (b_m, b_s), the first plant having it, equal to certify_design of
+    that plant alone — for the sampled davinci_psm box and a continuous one."""
+    from synth.certify.joint import certify_corners
+    from synth.model.twoport import plants as box_of
+
+    for name, g in (("davinci_psm.yaml", Gains(k=900.0, w0=80.0, m_s_ff=0.02)), ("davinci_psm.yaml", BC_DESIGN)):
+        joint = load_problem(REPO / "problems" / name).joints[0]
+        box = box_of(joint)
+        for c in (joint.controller, joint.controller.model_copy(update={"rate_hz": None, "delay_s": 0.0})):
+            got = certify_corners(box, g, c)
+            pairs = [(p.b_m, p.b_s) for p, _ in got]
+            assert len(box) == 16 and len(pairs) == len(set(pairs)) == 4
+            assert [p for p, _ in got] == [next(q for q in box if (q.b_m, q.b_s) == pr) for pr in pairs]
+            assert all(v == certify_design([p], g, c) for p, v in got)
