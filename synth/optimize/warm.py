@@ -202,10 +202,16 @@ def warm_full(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant],
 def beat_with(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant], ctrl: Controller, start: Gains,
               omega: NDArray[np.float64], size: int, reached: float,
               info: dict[str, Any]) -> tuple[Gains, float, Verdict] | None:
-    """A sweep's neighbouring design as one more candidate after the cold search: a local IPOPT
-    solve from ``start`` (restarted from its own IPOPT point when this process solved it),
-    refined and exchanged with the checker only when it lands below ``reached`` (the cold
-    answer's objective), and returned only when certified and better.
+    """A sweep's neighbouring design as one more candidate after the cold search: when it is
+    certified here (and within the bounds and the noise limit) and already scores below
+    ``reached`` (the cold answer's objective), a local IPOPT solve from it (restarted from its
+    own IPOPT point when this process solved it), refined and exchanged with the checker only
+    when it lands below ``reached``, and returned only when certified and better.
+
+    A neighbour that scores below the cold answer only because it breaks this point's
+    constraints (a less damped neighbour's feed-forward) is not refined: on
+    problems/sweep_damping.yaml those were the 8 refinements of 25 points, 17 % of the sweep's
+    time, and none beat the cold answer.
 
     A sweep row is the cold search's answer unless its neighbour's design beats it, so a row is
     never worse than a cold solve of the same point.  Started from the neighbour alone (the warm
@@ -242,6 +248,10 @@ def beat_with(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant],
     j_start = objective(joint, start, box)
     info["neighbour"] = {"objective_at_start": jsonable(j_start)}
     if not j_start < reached:     # the neighbour's design does not already beat the cold answer here
+        return None
+    here = certify_design(box, start, ctrl)
+    info["neighbour"]["certified_here"] = bool(here.absolutely_stable)
+    if not (here.absolutely_stable and in_bounds(data, start) and noise_ok(data, start)):   # it beats it only outside
         return None
     known = nlp.recall(vector_of(start))
     w = known_sample(nlp, data, known, omega, size)
