@@ -31,7 +31,7 @@ normaliser of :func:`synth.optimize.data.normaliser`):
 with ``a = 2 Re z11 Re z22``, ``p = z12 z21`` — the non-cancelling form of 3c — and, with a
 force-noise limit, ``σ²/limit² ≤ 1`` for both actuator commands (:mod:`synth.model.noise`'s formula,
 built here symbolically).  All numbers (plant corners, environments, band, delay, bounds,
-constraint frequencies) are parameters, so one compiled solver serves every start, every
+constraint frequencies) are parameters, so one compiled problem serves every start, every
 exchange round and every sweep point of the same structure.
 """
 
