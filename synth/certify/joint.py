@@ -16,6 +16,7 @@ loop, the paper-rules baselines, the exact boundary, margins, reports — goes t
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import Callable, Hashable
 
 from synth.certify.checker import certify, certify_box
 from synth.certify.sampled import certify_sampled_box, certify_sampled_corners
@@ -96,7 +97,7 @@ def certify_design(plants: list[Plant], gains: Gains, controller: Controller, ex
     """
     ctrl = controller_of(gains, controller, extra_delay_samples)
     if ctrl is None:   # one corner per damping pair (and sign of the masses, which conditions 1-2 read)
-        firsts = list({(p.b_m, p.b_s, p.m_m >= 0, p.m_s >= 0): p for p in reversed(plants)}.values())[::-1]
+        firsts = _first_of_each(plants, lambda p: (p.b_m, p.b_s, p.m_m >= 0, p.m_s >= 0))
         verdict = certify_box(firsts, gains, 0.0)
         if len(plants) > 1 and len(firsts) == 1:
             p = firsts[0]
@@ -128,9 +129,17 @@ def certify_corners(plants: list[Plant], gains: Gains, controller: Controller) -
     list of (Plant, Verdict)
         In the order the pairs first appear in ``plants``.
     """
-    firsts = list({(p.b_m, p.b_s): p for p in reversed(plants)}.values())[::-1]
+    firsts = _first_of_each(plants, lambda p: (p.b_m, p.b_s))
     ctrl = controller_of(gains, controller)
     if ctrl is None:
         return [(p, certify(TwoPort(p, gains, 0.0))) for p in firsts]
     return list(zip(firsts, certify_sampled_corners(ctrl, [(p.b_m, p.b_s) for p in firsts])))
+
+
+def _first_of_each(plants: list[Plant], key: Callable[[Plant], Hashable]) -> list[Plant]:
+    """The first plant of each distinct ``key``, in order."""
+    first: dict[Hashable, Plant] = {}
+    for p in plants:
+        first.setdefault(key(p), p)
+    return list(first.values())
 
