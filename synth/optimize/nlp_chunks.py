@@ -32,7 +32,12 @@ BAND_CHUNK_FEW = 10
 """The same for :data:`FEW_CORNERS` corners or fewer, where the build dominates the solve
 (paper_example: 0.05 s to compile instead of 0.095 s, the same time per iteration)."""
 
-FEW_CORNERS = 2
+FEW_CORNERS = 4
+"""Corners up to which the objective is chunked by :data:`BAND_CHUNK_FEW`.  A worst-corner box's
+NLP is first solved on its 4 worst corners (:mod:`synth.optimize.corners`): with 10-point chunks
+those problems compiled in 0.07 s instead of 0.11 s (davinci_psm, the 4-gain bench problem; cold
+solves 13–22 % less CPU), the solves of the 32 shipped-sweep and bench joints took no more CPU
+and reached the same objectives (to 6e-15)."""
 
 SLOT_CHUNK = 32
 """Constraint slots per stability chunk (a compiled problem's slot count is a multiple of it)."""
@@ -182,7 +187,8 @@ def objective_pieces(ca: Any, symbols: tuple[Any, Any, Any], chunk_err: Callable
     block = {k: pm[o: o + n] for k, (o, n) in at.items()}
     band_ch = ca.reshape(block["band"][layout.band_index.ravel(order="F").tolist()], lb, n_ch)
     env_ch = ca.reshape(block["env"], 3, ne)[:, layout.env_index.tolist()]
-    w_ch = ca.repmat(ca.transpose(block["weight"][layout.env_index.tolist()]), lb, 1)     # (lb, n_ch)
+    w_env = ca.reshape(block["weight"][layout.env_index.tolist()], 1, n_ch)   # (a 1x1 block indexes to a row)
+    w_ch = ca.repmat(w_env, lb, 1)                                                      # (lb, n_ch)
     valid = ca.DM(layout.valid)
     coef_t = valid * w_ch / (nb * ne)
     jac_all = _stack(ca, jac_ch.map(n_ch)(ym, pm, cm, band_ch, env_ch), nf)                 # (lb·n_ch, nf)

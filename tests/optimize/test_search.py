@@ -293,3 +293,17 @@ def test_warm_started_solve_equals_the_cold_one_or_is_better_and_certified(overr
         assert out.objective == pytest.approx(cold.objective, rel=1e-6)
     if start is None and override is None:
         assert not out.info["warm_start"]                           # the optimum does not beat itself
+
+
+def test_one_environment_on_a_nominal_robot_with_more_band_points_than_a_chunk() -> None:
+    """A nominal robot (one corner) against one environment, 20 band points: the objective is
+    chunked 10 points at a time, and the single environment's weight indexes to a 1x1 block
+    (CasADi returned it as a row, and the build raised a dimension mismatch).  The search solves
+    and certifies it, at an objective the brute force does not beat."""
+    j = load_problem(SMALL_DELAYED, ["robot.uncertainty.damping=0", "robot.uncertainty.mass=0"]).joints[0]
+    assert len(plants(j)) == 1 and len(j.environments) == 1 and j.objective.points == 20
+    out = optimize_joint(j)
+    assert out.status == Status.OPTIMAL
+    assert certify_design(plants(j), out.gains, j.controller).absolutely_stable
+    ref = brute_force(j, 9, 16)
+    assert out.objective <= ref.objective * (1 + 1e-9)
