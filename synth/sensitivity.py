@@ -51,9 +51,11 @@ ON_BOUND_REL = 1e-6
 """Relative distance at which a gain counts as sitting on its bound."""
 CURVE_UNCERTAINTY: tuple[float, ...] = (0.0, 0.08, 0.16, 0.24, 0.32, 0.40)
 """Damping uncertainties of the price-of-robustness curve."""
-WEIGHTS = {"robot.master.damping": 0.5, "robot.slave.damping": 0.4, "controller.rate_hz": 1.8,
-           "other": 1.0, "curve level": 1.0}
-"""Expected cost of each re-solve (a curve chain: per level), relative, measured on problems/davinci_psm.yaml."""
+WEIGHTS = {"robot.master.damping": 0.5, "robot.slave.damping": 0.45, "controller.rate_hz": 2.2,
+           "other": 1.0, "curve level": 0.45}
+"""Expected cost of each re-solve (a curve chain: per level), in units of ~0.1 s, measured on
+problems/davinci_psm.yaml: 0.05, 0.045 and 0.22 s (the doubled rate's longer grid outgrows the
+first compiled solver), 0.16 and 0.10 s for the curve's two chains of 3 levels."""
 SIMULATION_WEIGHT = 3.0
 """Expected cost of a joint's time-domain verification (its first run loads the compiled kernel), same units."""
 FORK_HEAD_START = 0.1
