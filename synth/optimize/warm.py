@@ -249,9 +249,8 @@ def beat_with(joint: Joint, data: DesignData, nlp: NlpProblem, box: list[Plant],
     info["neighbour"] = {"objective_at_start": jsonable(j_start)}
     if not j_start < reached:     # the neighbour's design does not already beat the cold answer here
         return None
-    here = certify_design(box, start, ctrl)
-    info["neighbour"]["certified_here"] = bool(here.absolutely_stable)
-    if not (here.absolutely_stable and in_bounds(data, start) and noise_ok(data, start)):   # it beats it only outside
+    info["neighbour"]["design_here"] = _design_here(data, box, ctrl, start) is not None
+    if not info["neighbour"]["design_here"]:     # it beats the cold answer only outside the constraints
         return None
     known = nlp.recall(vector_of(start))
     w = known_sample(nlp, data, known, omega, size)
@@ -320,8 +319,17 @@ def _start_if_better(joint: Joint, data: DesignData, box: list[Plant], ctrl: Con
     grid.  The exchange's deeper interior offsets cost a warm answer a little; an unchanged
     neighbour's design keeps it."""
     j_start = objective(joint, start, box)
-    if not (j_start < j and in_bounds(data, start) and noise_ok(data, start)):
+    v_start = _design_here(data, box, ctrl, start) if j_start < j else None
+    if v_start is None:
         return None
-    v_start = certify_design(box, start, ctrl)
     margin_ok = data.margin == 0 or dense_violations(data, start, omega)[1] >= -1e-9
-    return (start, j_start, v_start) if v_start.absolutely_stable and margin_ok else None
+    return (start, j_start, v_start) if margin_ok else None
+
+
+def _design_here(data: DesignData, box: list[Plant], ctrl: Controller, g: Gains) -> Verdict | None:
+    """``g``'s verdict when it is a design of this problem: within the bounds, under the noise
+    limit and certified on every corner of ``box``; else None."""
+    if not (in_bounds(data, g) and noise_ok(data, g)):
+        return None
+    v = certify_design(box, g, ctrl)
+    return v if v.absolutely_stable else None

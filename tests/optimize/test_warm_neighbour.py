@@ -30,7 +30,7 @@ def test_a_certified_neighbour_below_the_cold_answer_is_refined_and_kept() -> No
     info: dict = {}
     out = beat_with(joint, data, nlp, box, joint.controller, cold.gains, constraint_grid(data), nlp.n_omega,
                     reached, info)
-    assert info["neighbour"]["certified_here"] and info["neighbour"]["iterations"] >= 0
+    assert info["neighbour"]["design_here"] and info["neighbour"]["iterations"] >= 0
     assert out is not None
     g, j, v = out
     assert v.absolutely_stable and certify_design(box, g, joint.controller).absolutely_stable
@@ -45,4 +45,4 @@ def test_a_neighbour_below_the_cold_answer_only_outside_the_constraints_is_not_r
     info: dict = {}
     assert beat_with(joint, data, nlp, box, joint.controller, greedy, constraint_grid(data), nlp.n_omega,
                      cold.objective, info) is None
-    assert info["neighbour"]["certified_here"] is False and "iterations" not in info["neighbour"]
+    assert info["neighbour"]["design_here"] is False and "iterations" not in info["neighbour"]
