@@ -33,7 +33,7 @@ from synth.spec.problem import GAIN_NAMES, Joint, gain_bounds
 
 __all__ = ["LOG_SCALED", "SAFETY", "EXTRA_SLOTS", "FIRST_SLOTS", "DesignData", "design_data", "constraint_grid", "constraint_points",
            "normaliser",
-           "padded"]
+           "padded", "unpadded"]
 
 LOG_SCALED = ("k", "w0")
 """Free gains searched on a log scale (positive, bounds spanning decades)."""
@@ -366,6 +366,22 @@ def padded(omega: NDArray[np.float64], size: int) -> NDArray[np.float64]:
     if len(w) > size:
         raise ValueError(f"{len(w)} constraint frequencies exceed the compiled size {size}")
     return np.concatenate([w, np.full(size - len(w), w[-1])])
+
+
+def unpadded(omega: NDArray[np.float64]) -> NDArray[np.float64]:
+    """A :func:`padded` sample without its padding: its repeats of the highest frequency dropped.
+
+    Parameters
+    ----------
+    omega : ndarray of float, shape (size,)
+        Sorted, as :func:`padded` returns it.
+
+    Returns
+    -------
+    ndarray of float, shape (n,)
+    """
+    w = np.asarray(omega, dtype=float)
+    return w[: len(w) - int(np.count_nonzero(w == w[-1])) + 1]
 
 
 def _range(data: DesignData, name: str) -> tuple[float, float]:

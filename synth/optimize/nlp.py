@@ -49,7 +49,7 @@ from synth.optimize.nlp_result import NlpResult, map_status
 from synth.optimize.pairs import add, mul, scale
 from synth.optimize.status import Status
 from synth.spec.problem import GAIN_NAMES
-from synth.optimize.data import SAFETY, DesignData, normaliser, padded
+from synth.optimize.data import SAFETY, DesignData, normaliser, padded, unpadded
 from synth.optimize.nlp_chunks import Pieces, band_layout, objective_pieces, slots, stability_pieces
 from synth.optimize.nlp_duals import carried, slot_rows
 from synth.optimize.nlp_options import LBFGS_ITER, LOCAL_OPTIONS, WARM_OPTIONS
@@ -348,8 +348,7 @@ class NlpProblem:
         old = None if warm.lam_g is None else next((c for c in self._solvers if c.n_g == len(warm.lam_g)), None)
         if old is None or warm.lam_x is None or warm.omega is None:
             return None
-        w = warm.omega
-        w_old = padded(w[: len(w) - int(np.count_nonzero(w == w[-1])) + 1], old.n_omega)
+        w_old = padded(unpadded(warm.omega), old.n_omega)
         return warm.lam_x, carried(warm.lam_g, old.slot_rows, w_old, to.slot_rows, w_to, to.n_g)
 
     @property
@@ -402,12 +401,12 @@ class NlpProblem:
             whichever solver ran.
         """
         w = padded(omega, self.n_omega)
-        n = len(w) - int(np.count_nonzero(w == w[-1])) + 1      # the distinct frequencies
-        fit = [c for c in self._solvers if c.n_omega >= n]
+        real = unpadded(w)
+        fit = [c for c in self._solvers if c.n_omega >= len(real)]
         if not fit:
             fit = [_Compiled(data, self.n_omega, self._ipopt)]
             self._solvers.append(fit[0])
-        w_run = padded(w[:n], fit[0].n_omega)
+        w_run = padded(real, fit[0].n_omega)
         duals = None if local or warm is None else self._duals(warm, fit[0], w_run)
         r = fit[0].solve(data, start, w_run, offset, warm, local, duals)
         return r if r.omega is None else dataclasses.replace(r, omega=w, parameters=self.parameters(data, w))
