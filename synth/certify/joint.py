@@ -61,12 +61,7 @@ def damping_corners(plants: list[Plant]) -> list[tuple[float, float]]:
     -------
     list of tuple of float
     """
-    seen: list[tuple[float, float]] = []
-    for p in plants:
-        pair = (float(p.b_m), float(p.b_s))
-        if pair not in seen:
-            seen.append(pair)
-    return seen
+    return [(float(p.b_m), float(p.b_s)) for p in _first_of_each(plants, _dampings)]
 
 
 def certify_design(plants: list[Plant], gains: Gains, controller: Controller, extra_delay_samples: int = 0) -> Verdict:
@@ -129,7 +124,7 @@ def certify_corners(plants: list[Plant], gains: Gains, controller: Controller) -
     list of (Plant, Verdict)
         In the order the pairs first appear in ``plants``.
     """
-    firsts = _first_of_each(plants, lambda p: (p.b_m, p.b_s))
+    firsts = _first_of_each(plants, _dampings)
     ctrl = controller_of(gains, controller)
     if ctrl is None:
         return [(p, certify(TwoPort(p, gains, 0.0))) for p in firsts]
@@ -142,4 +137,8 @@ def _first_of_each(plants: list[Plant], key: Callable[[Plant], Hashable]) -> lis
     for p in plants:
         first.setdefault(key(p), p)
     return list(first.values())
+
+
+def _dampings(p: Plant) -> tuple[float, float]:
+    return p.b_m, p.b_s
 
