@@ -172,7 +172,7 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None, start: Gai
     timings["build"] = 0.0
 
     if start is not None and warm_first is None:   # a sweep's neighbour: the cold search, then its design
-        return _cold_then_neighbour(joint, cache, data, box, start, timings, t0)
+        return _cold_then_neighbour(joint, cache, data, box, omega, start, timings, t0)
     if start is not None:   # the quick warm path (sensitivity re-solves): one local solve + exchange
         t = time.perf_counter()
         sub = active_corners(joint, data, box, [start])
@@ -216,8 +216,8 @@ def optimize_joint(joint: Joint, cache: dict[Any, Any] | None = None, start: Gai
     return _finish(joint, d, box, ctrl, g, j, v, source, omega, info, timings, t0, nlp)
 
 
-def _cold_then_neighbour(joint: Joint, cache: dict[Any, Any], data: DesignData, box: list[Plant], start: Gains,
-                         timings: dict[str, float], t0: float) -> Outcome:
+def _cold_then_neighbour(joint: Joint, cache: dict[Any, Any], data: DesignData, box: list[Plant],
+                         omega: NDArray[np.float64], start: Gains, timings: dict[str, float], t0: float) -> Outcome:
     """The cold search's answer, or the neighbour's design refined (:func:`~synth.optimize.warm.beat_with`)
     when that is certified and better (``info["warm_start"] = True``)."""
     cold = optimize_joint(joint, cache, timings=timings)
@@ -226,7 +226,6 @@ def _cold_then_neighbour(joint: Joint, cache: dict[Any, Any], data: DesignData, 
     sub = None if idx is None else np.array(idx, dtype=np.intp)
     d = data if sub is None else with_corners(data, sub)
     nlp = compile_joint(joint, cache, d)
-    omega = constraint_grid(data)
     info = dict(cold.info)
     reached = cold.objective if cold.gains is not None else math.inf
     better = beat_with(joint, d, nlp, box, joint.controller, start, omega, nlp.n_omega, reached, info)
